@@ -1,0 +1,74 @@
+//! The simple mechanical system of paper eq. (1) as a trait.
+//!
+//! An agent has configuration `q` (n), momenta `p = M(q) q_dot` (n), inputs `tau` (m) entering
+//! through `F(q)` (n x m), Hamiltonian `H = 1/2 p^T M^-1 p + V(q)` (eq. 1c) and generalised
+//! end-effector coordinates `z(q)` (l) with Jacobian `J = dz/dq` (eq. 2).
+//!
+//! Everything the control laws need is a function of `(q, q_dot)` only (algorithms.md 5.6):
+//! no acceleration is ever measured.
+
+use nalgebra::{SMatrix, SVector};
+
+/// Column vector of fixed size.
+pub type Vector<const R: usize> = SVector<f64, R>;
+/// Matrix of fixed size.
+pub type Matrix<const R: usize, const C: usize> = SMatrix<f64, R, C>;
+
+/// A simple mechanical system (paper eq. 1) with `N` configuration coordinates, `M` inputs and
+/// `L` cooperative (end-effector) coordinates. Units are SI throughout.
+///
+/// Implementations must not allocate in any method: they are called inside the control step.
+pub trait MechanicalModel<const N: usize, const M: usize, const L: usize> {
+    /// Short name of the model kind, e.g. `"planar-arm-3"`.
+    fn kind(&self) -> &'static str;
+
+    /// Inertia matrix `M(q) = M(q)^T > 0` (kg, kg m, kg m^2 entries).
+    fn mass_matrix(&self, q: &Vector<N>) -> Matrix<N, N>;
+
+    /// Time derivative `dM/dt = sum_k dM/dq_k q_dot_k` along `q_dot`.
+    fn mass_matrix_dot(&self, q: &Vector<N>, q_dot: &Vector<N>) -> Matrix<N, N>;
+
+    /// Kinetic part of `dH/dq` at fixed momentum `p = M q_dot`:
+    /// `d/dq (1/2 p^T M^-1 p) = -1/2 [q_dot^T (dM/dq_k) q_dot]_k` (algorithms.md 5).
+    fn kinetic_gradient(&self, q: &Vector<N>, q_dot: &Vector<N>) -> Vector<N>;
+
+    /// Potential energy `V(q)` (J).
+    fn potential(&self, q: &Vector<N>) -> f64;
+
+    /// Gradient `dV/dq` (N or N m).
+    fn potential_gradient(&self, q: &Vector<N>) -> Vector<N>;
+
+    /// Input matrix `F(q)` (n x m); the identity for a fully actuated model.
+    fn input_matrix(&self, q: &Vector<N>) -> Matrix<N, M>;
+
+    /// Generalised end-effector coordinates `z(q)` (m).
+    fn end_effector(&self, q: &Vector<N>) -> Vector<L>;
+
+    /// End-effector Jacobian `J(q) = dz/dq` (eq. 2), `L x N`.
+    fn jacobian(&self, q: &Vector<N>) -> Matrix<L, N>;
+
+    /// Time derivative `dJ/dt = sum_k dJ/dq_k q_dot_k` along `q_dot`.
+    fn jacobian_dot(&self, q: &Vector<N>, q_dot: &Vector<N>) -> Matrix<L, N>;
+
+    /// `dH/dq` at fixed momentum: `dV/dq + kinetic_gradient` (eq. 1c).
+    fn hamiltonian_gradient(&self, q: &Vector<N>, q_dot: &Vector<N>) -> Vector<N> {
+        self.potential_gradient(q) + self.kinetic_gradient(q, q_dot)
+    }
+
+    /// Total energy `H = 1/2 q_dot^T M q_dot + V(q)` (J), eq. 1c.
+    fn energy(&self, q: &Vector<N>, q_dot: &Vector<N>) -> f64 {
+        0.5 * q_dot.dot(&(self.mass_matrix(q) * q_dot)) + self.potential(q)
+    }
+
+    /// Points of the model's outline in the cooperative plane for plots (e.g. base, joints and tip
+    /// of an arm). Writes at most `out.len()` points and returns how many it wrote. The default
+    /// draws only the end effector.
+    fn outline(&self, q: &Vector<N>, out: &mut [[f64; 2]]) -> usize {
+        let z = self.end_effector(q);
+        if out.is_empty() || L < 2 {
+            return 0;
+        }
+        out[0] = [z[0], z[1]];
+        1
+    }
+}

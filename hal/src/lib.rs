@@ -1,0 +1,8 @@
+//! # coop-hal
+//!
+//! The seam between a control law and a robot: [`RobotBackend`], a lifecycle whose states mean
+//! something physical, and typed state and command structs. Backends: simulated plant, Franka
+//! Panda over FCI, Elisa-3 over the GCtronic radio base station.
+
+pub mod backend;
+pub use backend::{BackendError, ClockSource, JointCommand, JointState, Lifecycle, RobotBackend};
