@@ -1,4 +1,6 @@
 //! # coop-runtime
 //!
 //! The `coop` command line and everything that runs: scenario files, the deterministic
-//! simulator, and (later) the real-time agent processes.
+//! simulator, recorders, and the real-time agent processes.
+
+pub mod observe;
