@@ -8,4 +8,5 @@
 //! `M` (inputs) and `L` (cooperative coordinates).
 
 pub mod model;
+pub mod potentials;
 pub use model::{Matrix, MechanicalModel, Vector};
