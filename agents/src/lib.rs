@@ -7,6 +7,9 @@
 //! nalgebra types throughout; a model's dimensions are const generics `N` (configuration),
 //! `M` (inputs) and `L` (cooperative coordinates).
 
+pub mod laws;
 pub mod model;
+pub mod models;
+pub mod plant;
 pub mod potentials;
 pub use model::{Matrix, MechanicalModel, Vector};

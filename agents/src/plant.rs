@@ -1,0 +1,77 @@
+//! Integration of the open-loop plant (paper eq. 1a) under a held input.
+//!
+//! State `(q, p)`, `q' = M^-1 p`, `p' = -dH/dq + F tau` with `dH/dq` at fixed `p`. Integrated with
+//! classical fourth-order Runge-Kutta over equal substeps while `tau` is held (zero-order hold of
+//! the controller output over one control period).
+
+use crate::model::{MechanicalModel, Vector};
+
+/// Phase-space state of one agent.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantState<const N: usize> {
+    pub q: Vector<N>,
+    /// Momenta p = M(q) q' (eq. 1).
+    pub p: Vector<N>,
+}
+
+impl<const N: usize> PlantState<N> {
+    /// State from configuration and velocity.
+    pub fn from_velocity<const M: usize, const L: usize>(
+        model: &impl MechanicalModel<N, M, L>,
+        q: Vector<N>,
+        q_dot: Vector<N>,
+    ) -> Self {
+        Self {
+            q,
+            p: model.mass_matrix(&q) * q_dot,
+        }
+    }
+
+    /// `q' = M^-1 p`.
+    pub fn velocity<const M: usize, const L: usize>(
+        &self,
+        model: &impl MechanicalModel<N, M, L>,
+    ) -> Vector<N> {
+        model
+            .mass_matrix(&self.q)
+            .cholesky()
+            .map(|c| c.solve(&self.p))
+            .unwrap_or(self.p)
+    }
+}
+
+/// Right-hand side of eq. 1a: `(q', p')`.
+pub fn derivative<const N: usize, const M: usize, const L: usize>(
+    model: &impl MechanicalModel<N, M, L>,
+    x: &PlantState<N>,
+    tau: &Vector<M>,
+) -> PlantState<N> {
+    let q_dot = x.velocity(model);
+    let p_dot = model.input_matrix(&x.q) * tau - model.hamiltonian_gradient(&x.q, &q_dot);
+    PlantState { q: q_dot, p: p_dot }
+}
+
+/// Advances `x` by `dt` seconds with `tau` held, in `substeps` RK4 steps.
+pub fn rk4<const N: usize, const M: usize, const L: usize>(
+    model: &impl MechanicalModel<N, M, L>,
+    x: &PlantState<N>,
+    tau: &Vector<M>,
+    dt: f64,
+    substeps: u32,
+) -> PlantState<N> {
+    let h = dt / f64::from(substeps.max(1));
+    let mut x = *x;
+    for _ in 0..substeps.max(1) {
+        let add = |a: &PlantState<N>, b: &PlantState<N>, s: f64| PlantState {
+            q: a.q + b.q * s,
+            p: a.p + b.p * s,
+        };
+        let k1 = derivative(model, &x, tau);
+        let k2 = derivative(model, &add(&x, &k1, 0.5 * h), tau);
+        let k3 = derivative(model, &add(&x, &k2, 0.5 * h), tau);
+        let k4 = derivative(model, &add(&x, &k3, h), tau);
+        x.q += (k1.q + (k2.q + k3.q) * 2.0 + k4.q) * (h / 6.0);
+        x.p += (k1.p + (k2.p + k3.p) * 2.0 + k4.p) * (h / 6.0);
+    }
+    x
+}
