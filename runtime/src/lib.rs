@@ -4,3 +4,4 @@
 //! simulator, recorders, and the real-time agent processes.
 
 pub mod observe;
+pub mod scenario;

@@ -1,0 +1,10 @@
+//! Scenario files: the TOML schema ([`schema`]), its validation into typed, checked values
+//! ([`validate`]), and errors that name the file, line, field and bad value ([`ScenarioError`]).
+//! The schema is documented for users in `scenarios/README.md`.
+
+pub mod error;
+pub mod schema;
+pub mod validate;
+
+pub use error::ScenarioError;
+pub use validate::{load, parse, AgentSpec, EdgeSpec, LeaderSpec, Method, ModelSpec, PotentialSpec, Scenario};

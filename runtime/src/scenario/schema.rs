@@ -1,0 +1,159 @@
+//! The raw TOML schema, as written by users. Unknown fields are errors (typos must not pass
+//! silently). Values that need checking beyond their type carry their span, so that
+//! [`super::validate`] can name the line.
+
+use serde::Deserialize;
+use toml::Spanned;
+
+pub type SVec = Spanned<Vec<f64>>;
+pub type SF64 = Spanned<f64>;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawScenario {
+    /// Scenario name; defaults to the file stem.
+    pub name: Option<String>,
+    #[serde(default)]
+    pub description: String,
+    /// `"ida-pbc"` or `"r-pbc"` for every agent of the network.
+    pub method: Spanned<String>,
+    pub duration_s: SF64,
+    /// Seed of every random draw of the run (delays, losses, noise).
+    #[serde(default)]
+    pub seed: u64,
+    #[serde(default)]
+    pub control: RawControl,
+    #[serde(default)]
+    pub network: RawNetwork,
+    pub agents: Vec<RawAgent>,
+    #[serde(default)]
+    pub edges: Vec<RawEdge>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawControl {
+    /// Control period of every agent (s); default 0.001 (1 kHz).
+    pub period_s: Option<SF64>,
+    /// RK4 substeps of the plant per control period; default 2.
+    pub substeps: Option<Spanned<u32>>,
+    /// Smallest singular value of J below which r-PBC uses damped least squares; default 1e-3.
+    pub singular_threshold: Option<SF64>,
+    /// Damping of the damped-least-squares inverse; default 1e-2.
+    pub singular_damping: Option<SF64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawNetwork {
+    /// Scattering impedance b per dimension: `"matched"` (b = A_ij, algorithms.md 1.2) or a vector.
+    pub impedance: Option<Spanned<RawImpedance>>,
+    /// Transport delay of every directed link; default one control period.
+    pub delay: Option<toml::Value>,
+    /// Packet loss of every directed link; default none.
+    pub loss: Option<toml::Value>,
+    /// Reconstruction of missing waves (r-PBC); default energy budget.
+    pub reconstruction: Option<toml::Value>,
+    /// The sqrt(1 - dT/dt) gain on received waves (paper Remark 1); default true.
+    pub delay_gain: Option<bool>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+pub enum RawImpedance {
+    Named(String),
+    PerDimension(Vec<f64>),
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawAgent {
+    pub name: Spanned<String>,
+    /// `"planar-arm"`, `"uav"`, `"point-mass"`, `"panda"`.
+    pub model: Spanned<String>,
+    /// Initial configuration q(0).
+    pub q0: SVec,
+    /// Initial velocity; default zero (all scenarios start at rest).
+    pub q_dot0: Option<SVec>,
+    /// planar-arm: position of the first joint (m).
+    pub base: Option<SVec>,
+    /// planar-arm: links, first to last.
+    pub links: Option<Vec<RawLink>>,
+    /// planar-arm, uav: gravitational acceleration (m/s^2); default 9.81.
+    pub gravity: Option<SF64>,
+    /// uav: distance of the landing-gear point below the centre (m); default 0.1.
+    pub epsilon: Option<SF64>,
+    /// uav: `"assumption-1"` (default) or `"landing-gear"` cooperative coordinates.
+    pub coordinates: Option<Spanned<String>>,
+    /// point-mass: mass (kg); default 1.
+    pub mass: Option<SF64>,
+    pub ida_pbc: Option<RawIda>,
+    pub r_pbc: Option<RawRpbc>,
+    pub leader: Option<RawLeader>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawLink {
+    pub length: SF64,
+    pub mass: SF64,
+    pub inertia: SF64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawIda {
+    /// Diagonal of the damping Kv (m entries).
+    pub kv: SVec,
+    /// uav: IDA-PBC solution gains (Section 6: 2.0, 6.67, 1.02).
+    pub k1: Option<SF64>,
+    pub k2: Option<SF64>,
+    pub k3: Option<SF64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRpbc {
+    pub lambda: SF64,
+    pub gamma: SF64,
+    /// Diagonal of the cooperative inertia M_z (Thm 6); default identity (Thm 3).
+    pub mz: Option<SVec>,
+    /// Null-space damping rate xi of Theorem 4; absent = no null-space term.
+    pub null_space_xi: Option<SF64>,
+    /// Subtask potential V_p of Theorem 4 (needs null_space_xi).
+    pub subtask: Option<RawSubtask>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSubtask {
+    /// 0-based joint index.
+    pub joint: Spanned<usize>,
+    pub stiffness: SF64,
+    /// Reference angle (rad).
+    pub reference: SF64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawLeader {
+    /// Diagonal of the leader gain B_i.
+    pub b: SVec,
+    /// Reference z*_i (m).
+    pub z_star: SVec,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawEdge {
+    pub a: Spanned<String>,
+    pub b: Spanned<String>,
+    /// Diagonal of A_ij (quadratic potential) or one value (scaled potential).
+    pub gain: SVec,
+    /// Formation offset z*_ab (m), eq. 5: at rest z_a - z_b + z*_ab = 0. Default zero.
+    pub z_star: Option<SVec>,
+    /// `"quadratic"` (default) or `"scaled"` with `r` and `r_w` (Section 6, f(d)).
+    pub potential: Option<Spanned<String>>,
+    pub r: Option<SF64>,
+    pub r_w: Option<SF64>,
+}
