@@ -1,0 +1,243 @@
+//! One directed in-process link: delay, loss, reordering and duplication applied to packets, with a
+//! preallocated in-flight heap (no allocation per packet once built).
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::delay::DelayModel;
+use crate::loss::LossModel;
+use crate::packet::WavePacket;
+
+/// A packet is due when `due_s <= t_now_s + DELIVERY_TOLERANCE_S`: absorbs the rounding of
+/// `k Ts + Ts` against `(k + 1) Ts`.
+pub const DELIVERY_TOLERANCE_S: f64 = 1e-9;
+
+/// Default in-flight capacity: 1 s of delay at 4 kHz with duplication.
+pub const DEFAULT_CAPACITY: usize = 8192;
+
+/// Extra random delay added to some packets so that they overtake each other.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reorder {
+    /// Probability that a packet gets the extra delay.
+    pub probability: f64,
+    /// The extra delay is uniform in `[0, max_extra_s]`.
+    pub max_extra_s: f64,
+}
+
+/// Sending some packets twice (the copy with extra delay).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Duplicate {
+    /// Probability that a packet is duplicated.
+    pub probability: f64,
+    /// The copy's extra delay is uniform in `[0, max_extra_s]`.
+    pub max_extra_s: f64,
+}
+
+/// Link-side counters and energies (J, wave energy `Ts/2 |s|^2` with the sender's period).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LinkStats {
+    pub packets_sent: u64,
+    /// Dropped by the loss model.
+    pub packets_lost: u64,
+    /// Dropped because the in-flight buffer was full (also counted in `packets_lost`).
+    pub packets_overflow: u64,
+    /// Extra copies created by duplication.
+    pub packets_duplicated: u64,
+    /// Packets handed to the receiver (copies included).
+    pub packets_delivered: u64,
+    /// Energy of all sent packets (J).
+    pub energy_sent_j: f64,
+    /// Energy of lost packets (J).
+    pub energy_lost_j: f64,
+    /// Energy of delivered originals (J; copies carry no new energy).
+    pub energy_delivered_j: f64,
+}
+
+impl LinkStats {
+    /// Energy of originals still in flight: sent - lost - delivered (J).
+    pub fn energy_in_transit_j(&self) -> f64 {
+        self.energy_sent_j - self.energy_lost_j - self.energy_delivered_j
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct InFlight {
+    due_s: f64,
+    order: u64,
+    energy_j: f64,
+    copy: bool,
+    packet: WavePacket,
+}
+
+impl PartialEq for InFlight {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+impl Eq for InFlight {}
+impl PartialOrd for InFlight {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for InFlight {
+    // Reversed: BinaryHeap is a max-heap, we want the earliest due (then the first sent) on top.
+    fn cmp(&self, other: &Self) -> Ordering {
+        other
+            .due_s
+            .total_cmp(&self.due_s)
+            .then_with(|| other.order.cmp(&self.order))
+    }
+}
+
+/// One directed link `from -> to`. Fully determined by its models and seed.
+#[derive(Clone, Debug)]
+pub struct Link {
+    delay: DelayModel,
+    loss: LossModel,
+    reorder: Option<Reorder>,
+    duplicate: Option<Duplicate>,
+    rng: ChaCha8Rng,
+    in_flight: BinaryHeap<InFlight>,
+    capacity: usize,
+    order: u64,
+    sender_period_s: f64,
+    stats: LinkStats,
+}
+
+impl Link {
+    /// A link with the given delay and loss models, seed (for loss, reordering and duplication
+    /// draws; the delay model has its own), the sender's sample period (for packet energies,
+    /// s) and an in-flight capacity (packets beyond it are dropped and counted as overflow).
+    pub fn new(
+        delay: DelayModel,
+        loss: LossModel,
+        seed: u64,
+        sender_period_s: f64,
+        capacity: usize,
+    ) -> Self {
+        Self {
+            delay,
+            loss,
+            reorder: None,
+            duplicate: None,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            in_flight: BinaryHeap::with_capacity(capacity.max(1)),
+            capacity: capacity.max(1),
+            order: 0,
+            sender_period_s,
+            stats: LinkStats::default(),
+        }
+    }
+
+    /// The canonical "no delay" link (scenarios.md): one control period `ts_s` of transport, so
+    /// a packet sent at step k is delivered at step k + 1. Lossless.
+    pub fn one_period(ts_s: f64) -> Self {
+        Self::new(
+            DelayModel::constant(ts_s),
+            LossModel::None,
+            0,
+            ts_s,
+            DEFAULT_CAPACITY.min(64),
+        )
+    }
+
+    /// Add reordering (extra delay on some packets).
+    pub fn with_reorder(mut self, reorder: Reorder) -> Self {
+        self.reorder = Some(reorder);
+        self
+    }
+
+    /// Add duplication.
+    pub fn with_duplicate(mut self, duplicate: Duplicate) -> Self {
+        self.duplicate = Some(duplicate);
+        self
+    }
+
+    /// Counters and energies so far.
+    pub fn stats(&self) -> &LinkStats {
+        &self.stats
+    }
+
+    /// Packets in flight now.
+    pub fn in_flight(&self) -> usize {
+        self.in_flight.len()
+    }
+
+    /// The delay a packet sent now would get (s), for recording.
+    pub fn current_delay_s(&self) -> f64 {
+        self.delay.last_delay_s()
+    }
+
+    /// Offer `packet` to the link at sender time `t_send_s` (s).
+    pub fn send(&mut self, packet: &WavePacket, t_send_s: f64) {
+        let energy_j =
+            0.5 * self.sender_period_s * packet.payload().iter().map(|w| w * w).sum::<f64>();
+        self.stats.packets_sent += 1;
+        self.stats.energy_sent_j += energy_j;
+        let delay_s = self.delay.delay_at(t_send_s);
+        if self.loss.drop(&mut self.rng) {
+            self.stats.packets_lost += 1;
+            self.stats.energy_lost_j += energy_j;
+            return;
+        }
+        let mut due_s = t_send_s + delay_s;
+        if let Some(r) = self.reorder {
+            if self.rng.random::<f64>() < r.probability {
+                due_s += r.max_extra_s * self.rng.random::<f64>();
+            }
+        }
+        if !self.push(due_s, energy_j, false, packet) {
+            return;
+        }
+        if let Some(d) = self.duplicate {
+            if self.rng.random::<f64>() < d.probability {
+                let copy_due = due_s + d.max_extra_s * self.rng.random::<f64>();
+                if self.push(copy_due, 0.0, true, packet) {
+                    self.stats.packets_duplicated += 1;
+                }
+            }
+        }
+    }
+
+    fn push(&mut self, due_s: f64, energy_j: f64, copy: bool, packet: &WavePacket) -> bool {
+        if self.in_flight.len() >= self.capacity {
+            if !copy {
+                self.stats.packets_lost += 1;
+                self.stats.packets_overflow += 1;
+                self.stats.energy_lost_j += energy_j;
+            }
+            return false;
+        }
+        self.order += 1;
+        self.in_flight.push(InFlight {
+            due_s,
+            order: self.order,
+            energy_j,
+            copy,
+            packet: *packet,
+        });
+        true
+    }
+
+    /// Hand every packet due by `t_now_s` to `deliver`, earliest first. Returns how many.
+    pub fn deliver_due(&mut self, t_now_s: f64, mut deliver: impl FnMut(&WavePacket)) -> usize {
+        let mut n = 0;
+        while let Some(top) = self.in_flight.peek() {
+            if top.due_s > t_now_s + DELIVERY_TOLERANCE_S {
+                break;
+            }
+            let item = self.in_flight.pop().expect("peeked");
+            self.stats.packets_delivered += 1;
+            if !item.copy {
+                self.stats.energy_delivered_j += item.energy_j;
+            }
+            deliver(&item.packet);
+            n += 1;
+        }
+        n
+    }
+}

@@ -1,0 +1,330 @@
+//! One side of an r-PBC edge: packet handling (algorithms.md 2.1), reconstruction (2.2-2.4),
+//! the scattering loop (1.2, eqs 25-26, 30-31), an optional energy-preserving rate transition
+//! (2.3, last point) and per-side energy accounting.
+
+use coop_agents::Vector;
+
+use crate::delay_gain::DelayGain;
+use crate::packet::{PacketError, PayloadKind, WavePacket, MAX_DIM};
+use crate::reconstruction::{Reconstruct, ReconstructInput, ReconstructionKind, Reconstructor};
+use crate::scattering::{CouplingSolve, Scattering};
+use crate::side::Side;
+
+/// Why an edge side cannot be built.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum EdgeConfigError {
+    #[error("edge dimension L = {0} must be 1..={MAX_DIM}")]
+    Dimension(usize),
+    #[error("control period ts_s must be finite and > 0, got {0}")]
+    Period(f64),
+    #[error("steps_per_packet must be >= 1, got {0}")]
+    StepsPerPacket(u32),
+    #[error("r_star[{index}] must be finite, got {value}")]
+    Offset { index: usize, value: f64 },
+}
+
+/// Receiving-side counters and energies of one edge side (J).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ReceiveStats {
+    /// Packets passed to `receive` (valid or not).
+    pub packets_received: u64,
+    /// Packets whose wave was used.
+    pub packets_used: u64,
+    /// Valid packets not used: stale, duplicate or superseded by a newer one.
+    pub packets_late: u64,
+    /// Packets that failed validation.
+    pub packets_rejected: u64,
+    /// Rejections per [`PacketError::code`].
+    pub rejected_by_reason: [u64; PacketError::COUNT],
+    /// Network samples with no new packet (reconstructed).
+    pub samples_reconstructed: u64,
+    /// `E_known`: the largest cumulative sent energy seen in a packet (J).
+    pub energy_known_j: f64,
+    /// `E_used = sum Ts/2 |s_hat|^2`, the energy drawn from the channel (J).
+    pub energy_used_j: f64,
+}
+
+/// What one control step of an edge side produces.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EdgeStep<const L: usize> {
+    /// Force on the local agent, `tau_jsi` (eq. 31): add it to `tau_c`.
+    pub tau: Vector<L>,
+    /// Virtual remote output `r_js` / `r_is`.
+    pub r_virtual: Vector<L>,
+    /// Wave sent this step (`s_ij^+` on side I, `s_ji^-` on side J).
+    pub s_out: Vector<L>,
+    /// Wave used this step (received or reconstructed).
+    pub s_hat_in: Vector<L>,
+    /// Power into the channel at this port, `1/2 (|s_out|^2 - |s_hat_in|^2) = -tau^T r_virtual` (W).
+    pub power_in_w: f64,
+    /// Whether a new packet was used this step.
+    pub fresh: bool,
+    /// Whether the coupling loop converged (always for the quadratic coupling).
+    pub converged: bool,
+    /// The packet to send now (`None` inside a rate-transition block).
+    pub packet: Option<WavePacket>,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Pending {
+    seq: u64,
+    t_send_s: f64,
+    wave: [f64; MAX_DIM],
+}
+
+/// One side of an r-PBC edge with coupling `P` (e.g. [`coop_agents::potentials::Quadratic`] or
+/// [`crate::Coupling`]).
+///
+/// Per control step `k` (from 0, consecutive): call [`receive`](Self::receive) for every packet
+/// that arrived since the previous step (any order, any number), then [`step`](Self::step).
+/// Before the first arrival the received wave is zero; the loop then still gives a (damping)
+/// force, which is passive since nothing is drawn from the channel.
+#[derive(Clone, Debug)]
+pub struct RpbcEdgeSide<const L: usize, P: CouplingSolve<L>> {
+    side: Side,
+    agent: u32,
+    edge: u32,
+    scattering: Scattering<L>,
+    coupling: P,
+    r_star: Vector<L>,
+    ts_s: f64,
+    steps_per_packet: u32,
+    reconstruction: Reconstructor<L>,
+    delay_gain: Option<DelayGain>,
+    // Receive state (2.1).
+    last_seq: Option<u64>,
+    pending: Option<Pending>,
+    stats: ReceiveStats,
+    // The wave in use for the current rate-transition block.
+    s_hat: Vector<L>,
+    fresh_in_block: bool,
+    // Outgoing block accumulators and the sender's cumulative energy (2.4).
+    sum_out: Vector<L>,
+    sum_sq_out: Vector<L>,
+    energy_sent_j: f64,
+    warm_start: Option<Vector<L>>,
+}
+
+impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
+    /// One edge side.
+    /// * `side`: [`Side::of`]`(agent, other)`.
+    /// * `agent`, `edge`: ids written into sent packets; received packets must carry this `edge`.
+    /// * `r_star`: this side's offset `(lambda/2) z*_{self,other}`, e.g. [`Side::r_star`].
+    /// * `ts_s`: this agent's control period (s); the network period is `ts_s` times
+    ///   [`with_rate_transition`](Self::with_rate_transition)'s `steps_per_packet` (1 by default).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        side: Side,
+        agent: u32,
+        edge: u32,
+        scattering: Scattering<L>,
+        coupling: P,
+        r_star: Vector<L>,
+        ts_s: f64,
+        reconstruction: ReconstructionKind,
+    ) -> Result<Self, EdgeConfigError> {
+        if L == 0 || L > MAX_DIM {
+            return Err(EdgeConfigError::Dimension(L));
+        }
+        if !(ts_s.is_finite() && ts_s > 0.0) {
+            return Err(EdgeConfigError::Period(ts_s));
+        }
+        if let Some((index, &value)) = r_star.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(EdgeConfigError::Offset { index, value });
+        }
+        Ok(Self {
+            side,
+            agent,
+            edge,
+            scattering,
+            coupling,
+            r_star,
+            ts_s,
+            steps_per_packet: 1,
+            reconstruction: Reconstructor::new(reconstruction),
+            delay_gain: None,
+            last_seq: None,
+            pending: None,
+            stats: ReceiveStats::default(),
+            s_hat: Vector::<L>::zeros(),
+            fresh_in_block: false,
+            sum_out: Vector::<L>::zeros(),
+            sum_sq_out: Vector::<L>::zeros(),
+            energy_sent_j: 0.0,
+            warm_start: None,
+        })
+    }
+
+    /// Run the network at `1/steps_per_packet` of the control rate without creating energy
+    /// (algorithms.md 2.3): the `n` outgoing waves of a block are sent as one packet with
+    /// `s = sign(sum s) .* sqrt(sum s.^2 / n)` (same energy at the network period `n Ts`), and the
+    /// wave received at a block start is used for all `n` steps (its energy spread over them).
+    pub fn with_rate_transition(mut self, steps_per_packet: u32) -> Result<Self, EdgeConfigError> {
+        if steps_per_packet == 0 {
+            return Err(EdgeConfigError::StepsPerPacket(steps_per_packet));
+        }
+        self.steps_per_packet = steps_per_packet;
+        Ok(self)
+    }
+
+    /// Apply the delay gain `sqrt(1 - dT/dt)` of paper Remark 1 (ref. [30]) to fresh waves,
+    /// estimated from the send stamps (see [`DelayGain`]).
+    pub fn with_delay_gain(mut self, gain: DelayGain) -> Self {
+        self.delay_gain = Some(gain);
+        self
+    }
+
+    pub fn side(&self) -> Side {
+        self.side
+    }
+    pub fn scattering(&self) -> &Scattering<L> {
+        &self.scattering
+    }
+    pub fn coupling(&self) -> &P {
+        &self.coupling
+    }
+    pub fn reconstruction(&self) -> ReconstructionKind {
+        self.reconstruction.kind()
+    }
+    /// Receive-side counters and energies.
+    pub fn stats(&self) -> &ReceiveStats {
+        &self.stats
+    }
+    /// Cumulative energy this side has sent, `sum Ts/2 |s_out|^2` (J).
+    pub fn energy_sent_j(&self) -> f64 {
+        self.energy_sent_j
+    }
+    /// The network sample period (s).
+    pub fn network_period_s(&self) -> f64 {
+        self.ts_s * self.steps_per_packet as f64
+    }
+
+    /// Take one arrived packet (2.1). Invalid packets are counted and ignored; every valid one
+    /// may raise `E_known`; only a packet newer than everything used so far can be used, and of
+    /// several the newest wins.
+    pub fn receive(&mut self, packet: &WavePacket) {
+        self.stats.packets_received += 1;
+        let check = packet.validate_on_edge(L, PayloadKind::Wave, self.edge);
+        if let Err(e) = check {
+            self.stats.packets_rejected += 1;
+            self.stats.rejected_by_reason[e.code()] += 1;
+            return;
+        }
+        self.stats.energy_known_j = self.stats.energy_known_j.max(packet.energy_sent_j);
+        let newer_than_used = self.last_seq.is_none_or(|last| packet.seq > last);
+        let newer_than_pending = self.pending.is_none_or(|p| packet.seq > p.seq);
+        if newer_than_used && newer_than_pending {
+            if self.pending.is_some() {
+                self.stats.packets_late += 1;
+            }
+            self.pending = Some(Pending {
+                seq: packet.seq,
+                t_send_s: packet.t_send_s,
+                wave: packet.wave,
+            });
+        } else {
+            self.stats.packets_late += 1;
+        }
+    }
+
+    /// Control step `k` at local time `t_s` (s) with local output `r_i` (eq. 28).
+    pub fn step(&mut self, k: u64, t_s: f64, r_i: &Vector<L>) -> EdgeStep<L> {
+        let n = self.steps_per_packet as u64;
+        let phase = k % n;
+        let ts_net = self.network_period_s();
+        if phase == 0 {
+            self.start_block(t_s, r_i, ts_net);
+        }
+        let solution = self.coupling.solve_loop(
+            &self.scattering,
+            self.side,
+            &self.s_hat,
+            r_i,
+            &self.r_star,
+            self.warm_start.as_ref(),
+        );
+        self.warm_start = Some(solution.r_hat);
+        let s_out = solution.s_out;
+        let power_in_w = 0.5 * (s_out.norm_squared() - self.s_hat.norm_squared());
+        self.sum_out += s_out;
+        self.sum_sq_out += s_out.component_mul(&s_out);
+        let packet = if phase == n - 1 {
+            // Energy-preserving compression of the block: sum_m Ts/2 s_m^2 = n Ts/2 s_net^2.
+            let s_net = if n == 1 {
+                s_out
+            } else {
+                Vector::<L>::from_fn(|c, _| {
+                    let sign = if self.sum_out[c] < 0.0 { -1.0 } else { 1.0 };
+                    sign * (self.sum_sq_out[c] / n as f64).sqrt()
+                })
+            };
+            self.energy_sent_j += 0.5 * ts_net * s_net.norm_squared();
+            self.sum_out = Vector::<L>::zeros();
+            self.sum_sq_out = Vector::<L>::zeros();
+            Some(WavePacket::new(
+                PayloadKind::Wave,
+                self.agent,
+                self.edge,
+                k / n,
+                t_s.max(0.0),
+                s_net.as_slice(),
+                self.energy_sent_j,
+            ))
+        } else {
+            None
+        };
+        EdgeStep {
+            tau: solution.tau,
+            r_virtual: solution.r_virtual,
+            s_out,
+            s_hat_in: self.s_hat,
+            power_in_w,
+            fresh: self.fresh_in_block && phase == 0,
+            converged: solution.converged,
+            packet,
+        }
+    }
+
+    /// Network tick: take the pending packet (if any), reconstruct, and fix `s_hat` for the block.
+    fn start_block(&mut self, t_s: f64, r_i: &Vector<L>, ts_net: f64) {
+        let fresh = self.pending.take().map(|p| {
+            self.last_seq = Some(p.seq);
+            self.stats.packets_used += 1;
+            let gain = match self.delay_gain.as_mut() {
+                Some(g) => g.update(p.t_send_s, t_s),
+                None => 1.0,
+            };
+            Vector::<L>::from_fn(|c, _| p.wave[c] * gain)
+        });
+        if fresh.is_none() {
+            self.stats.samples_reconstructed += 1;
+        }
+        self.fresh_in_block = fresh.is_some();
+        let input = ReconstructInput {
+            fresh,
+            energy_known_j: self.stats.energy_known_j,
+            energy_used_j: self.stats.energy_used_j,
+            ts_s: ts_net,
+        };
+        let (st, coupling, side, r_star, warm) = (
+            &self.scattering,
+            &self.coupling,
+            self.side,
+            &self.r_star,
+            self.warm_start,
+        );
+        let mut outgoing_if = |s: &Vector<L>| {
+            coupling
+                .solve_loop(st, side, s, r_i, r_star, warm.as_ref())
+                .s_out
+        };
+        let s_hat = self.reconstruction.reconstruct(&input, &mut outgoing_if);
+        // A non-finite wave must never reach a torque: fall back to zero (passive).
+        self.s_hat = if s_hat.iter().all(|v| v.is_finite()) {
+            s_hat
+        } else {
+            Vector::<L>::zeros()
+        };
+        self.stats.energy_used_j += 0.5 * ts_net * self.s_hat.norm_squared();
+    }
+}
