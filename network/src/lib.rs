@@ -13,6 +13,7 @@
 //!
 //! Everything called per step or per packet is allocation-free.
 
+pub mod config;
 pub mod delay;
 pub mod delay_gain;
 pub mod ida_edge;
@@ -25,7 +26,11 @@ pub mod rpbc_edge;
 pub mod scattering;
 pub mod side;
 
-pub use delay::DelayModel;
+pub use config::{
+    ConfigError, DelayConfig, DuplicateConfig, LinkConfig, LossConfig, ReceiverConfig,
+    ReorderConfig,
+};
+pub use delay::{DelayModel, DelayTrace, RandomWalkDelay};
 pub use delay_gain::DelayGain;
 pub use ida_edge::{IdaEdgeSide, IdaEdgeStep};
 pub use ledger::{ChannelLedger, LinkLedger};

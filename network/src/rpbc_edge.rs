@@ -174,6 +174,14 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
         self
     }
 
+    /// Apply a scenario's [`ReceiverConfig`](crate::ReceiverConfig): reconstruction strategy
+    /// and delay gain.
+    pub fn with_receiver_config(mut self, config: &crate::config::ReceiverConfig) -> Self {
+        self.reconstruction = Reconstructor::new(config.reconstruction);
+        self.delay_gain = config.delay_gain();
+        self
+    }
+
     pub fn side(&self) -> Side {
         self.side
     }
@@ -193,6 +201,10 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
     /// Cumulative energy this side has sent, `sum Ts/2 |s_out|^2` (J).
     pub fn energy_sent_j(&self) -> f64 {
         self.energy_sent_j
+    }
+    /// The sequence number of the last packet used, if any.
+    pub fn last_seq(&self) -> Option<u64> {
+        self.last_seq
     }
     /// The network sample period (s).
     pub fn network_period_s(&self) -> f64 {

@@ -1,0 +1,428 @@
+//! Scenario-file configuration of the network (`serde`-deserialisable), with validation errors
+//! that name the field and the bad value. Everything is built once at scenario load.
+//!
+//! TOML example of one directed link:
+//!
+//! ```toml
+//! seed = 11
+//! delay = { kind = "random-walk", t_min_s = 0.3, t_max_s = 1.0, max_rate = 0.5 }
+//! loss = { kind = "bernoulli", p = 0.05 }
+//! reorder = { probability = 0.01, max_extra_s = 0.05 }
+//! duplicate = { probability = 0.01, max_extra_s = 0.02 }
+//! ```
+//!
+//! and of a receiving edge side: `{ reconstruction = "energy-budget", delay_gain = true }`.
+
+use std::path::{Path, PathBuf};
+
+use crate::delay::{DelayModel, DelayTrace, RandomWalkDelay, TraceError};
+use crate::delay_gain::DelayGain;
+use crate::link::{Duplicate, Link, Reorder};
+use crate::loss::LossModel;
+use crate::reconstruction::ReconstructionKind;
+
+/// A configuration value that fails validation.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("network config: {field} = {value}: {reason}")]
+    Invalid {
+        field: &'static str,
+        value: String,
+        reason: &'static str,
+    },
+    #[error("network config: {0}")]
+    Trace(#[from] TraceError),
+}
+
+fn invalid(
+    field: &'static str,
+    value: impl std::fmt::Display,
+    reason: &'static str,
+) -> ConfigError {
+    ConfigError::Invalid {
+        field,
+        value: value.to_string(),
+        reason,
+    }
+}
+
+fn probability(field: &'static str, p: f64) -> Result<(), ConfigError> {
+    if p.is_finite() && (0.0..=1.0).contains(&p) {
+        Ok(())
+    } else {
+        Err(invalid(field, p, "must be a probability in [0, 1]"))
+    }
+}
+
+fn non_negative(field: &'static str, x: f64) -> Result<(), ConfigError> {
+    if x.is_finite() && x >= 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(field, x, "must be finite and >= 0"))
+    }
+}
+
+/// Transport delay of a directed link.
+#[derive(Clone, Debug, Default, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum DelayConfig {
+    /// One control period of the sender (the canonical "no delay", scenarios.md).
+    #[default]
+    OnePeriod,
+    /// A constant delay (s).
+    Constant { delay_s: f64 },
+    /// Bounded random walk (Sections 6-7); `initial_s` defaults to a seeded draw in the bounds.
+    RandomWalk {
+        t_min_s: f64,
+        t_max_s: f64,
+        max_rate: f64,
+        #[serde(default)]
+        initial_s: Option<f64>,
+    },
+    /// Replay of a CSV trace `time_s,delay_s`; a relative path is taken from the scenario's folder.
+    Trace { path: PathBuf },
+}
+
+/// Packet loss of a directed link.
+#[derive(Clone, Debug, Default, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum LossConfig {
+    #[default]
+    None,
+    Bernoulli {
+        p: f64,
+    },
+    GilbertElliott {
+        p_good_to_bad: f64,
+        p_bad_to_good: f64,
+        #[serde(default)]
+        loss_good: f64,
+        #[serde(default = "one")]
+        loss_bad: f64,
+    },
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// Reordering: a packet gets an extra delay `U(0, max_extra_s)` with `probability`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReorderConfig {
+    pub probability: f64,
+    pub max_extra_s: f64,
+}
+
+/// Duplication: a packet is sent twice with `probability`, the copy `U(0, max_extra_s)` later.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DuplicateConfig {
+    pub probability: f64,
+    pub max_extra_s: f64,
+}
+
+/// One directed link (all fields optional: the default is the lossless one-period link).
+#[derive(Clone, Debug, Default, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkConfig {
+    #[serde(default)]
+    pub delay: DelayConfig,
+    #[serde(default)]
+    pub loss: LossConfig,
+    #[serde(default)]
+    pub reorder: Option<ReorderConfig>,
+    #[serde(default)]
+    pub duplicate: Option<DuplicateConfig>,
+    /// Seed of every random draw on this link (delay walk, loss, reordering, duplication).
+    #[serde(default)]
+    pub seed: u64,
+    /// In-flight buffer size (packets); default: enough for the largest delay.
+    #[serde(default)]
+    pub capacity: Option<usize>,
+}
+
+/// SplitMix64: independent sub-seeds from one scenario seed.
+fn sub_seed(seed: u64, stream: u64) -> u64 {
+    let mut z = seed ^ stream.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+impl LinkConfig {
+    /// Check every field (trace files are read by [`build`](Self::build)).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        match &self.delay {
+            DelayConfig::OnePeriod | DelayConfig::Trace { .. } => {}
+            DelayConfig::Constant { delay_s } => non_negative("delay.delay_s", *delay_s)?,
+            DelayConfig::RandomWalk {
+                t_min_s,
+                t_max_s,
+                max_rate,
+                initial_s,
+            } => {
+                non_negative("delay.t_min_s", *t_min_s)?;
+                non_negative("delay.t_max_s", *t_max_s)?;
+                if t_max_s < t_min_s {
+                    return Err(invalid(
+                        "delay.t_max_s",
+                        t_max_s,
+                        "must be >= delay.t_min_s",
+                    ));
+                }
+                non_negative("delay.max_rate", *max_rate)?;
+                if let Some(x) = initial_s {
+                    if !(x.is_finite() && (*t_min_s..=*t_max_s).contains(x)) {
+                        return Err(invalid(
+                            "delay.initial_s",
+                            x,
+                            "must lie in [t_min_s, t_max_s]",
+                        ));
+                    }
+                }
+            }
+        }
+        match &self.loss {
+            LossConfig::None => {}
+            LossConfig::Bernoulli { p } => probability("loss.p", *p)?,
+            LossConfig::GilbertElliott {
+                p_good_to_bad,
+                p_bad_to_good,
+                loss_good,
+                loss_bad,
+            } => {
+                probability("loss.p_good_to_bad", *p_good_to_bad)?;
+                probability("loss.p_bad_to_good", *p_bad_to_good)?;
+                probability("loss.loss_good", *loss_good)?;
+                probability("loss.loss_bad", *loss_bad)?;
+            }
+        }
+        if let Some(r) = &self.reorder {
+            probability("reorder.probability", r.probability)?;
+            non_negative("reorder.max_extra_s", r.max_extra_s)?;
+        }
+        if let Some(d) = &self.duplicate {
+            probability("duplicate.probability", d.probability)?;
+            non_negative("duplicate.max_extra_s", d.max_extra_s)?;
+        }
+        if self.capacity == Some(0) {
+            return Err(invalid("capacity", 0, "must be >= 1"));
+        }
+        Ok(())
+    }
+
+    /// Build the link for a sender with network period `sender_period_s` (s). A relative trace
+    /// path is resolved against `base_dir` (the scenario file's folder).
+    pub fn build(&self, sender_period_s: f64, base_dir: &Path) -> Result<Link, ConfigError> {
+        self.validate()?;
+        if !(sender_period_s.is_finite() && sender_period_s > 0.0) {
+            return Err(invalid(
+                "sender_period_s",
+                sender_period_s,
+                "must be finite and > 0",
+            ));
+        }
+        let delay = match &self.delay {
+            DelayConfig::OnePeriod => DelayModel::constant(sender_period_s),
+            DelayConfig::Constant { delay_s } => DelayModel::constant(*delay_s),
+            DelayConfig::RandomWalk {
+                t_min_s,
+                t_max_s,
+                max_rate,
+                initial_s,
+            } => {
+                let seed = sub_seed(self.seed, 1);
+                let initial = initial_s.unwrap_or_else(|| {
+                    let u = (sub_seed(seed, 9) >> 11) as f64 / (1u64 << 53) as f64;
+                    t_min_s + u * (t_max_s - t_min_s)
+                });
+                DelayModel::RandomWalk(RandomWalkDelay::new(
+                    *t_min_s, *t_max_s, *max_rate, initial, seed,
+                ))
+            }
+            DelayConfig::Trace { path } => {
+                let path = if path.is_relative() {
+                    base_dir.join(path)
+                } else {
+                    path.clone()
+                };
+                DelayModel::Trace(DelayTrace::from_file(&path)?)
+            }
+        };
+        let max_delay_s = match &delay {
+            DelayModel::Constant { delay_s } => *delay_s,
+            DelayModel::RandomWalk(w) => w.t_max_s,
+            DelayModel::Trace(t) => t.points().iter().map(|p| p.1).fold(0.0, f64::max),
+        } + self.reorder.map_or(0.0, |r| r.max_extra_s)
+            + self.duplicate.map_or(0.0, |d| d.max_extra_s);
+        let copies = if self.duplicate.is_some() { 2.0 } else { 1.0 };
+        let capacity = self
+            .capacity
+            .unwrap_or(((max_delay_s / sender_period_s + 4.0) * copies).ceil() as usize + 16);
+        let loss = match self.loss {
+            LossConfig::None => LossModel::None,
+            LossConfig::Bernoulli { p } => LossModel::Bernoulli { p },
+            LossConfig::GilbertElliott {
+                p_good_to_bad,
+                p_bad_to_good,
+                loss_good,
+                loss_bad,
+            } => LossModel::gilbert_elliott(p_good_to_bad, p_bad_to_good, loss_good, loss_bad),
+        };
+        let mut link = Link::new(
+            delay,
+            loss,
+            sub_seed(self.seed, 2),
+            sender_period_s,
+            capacity,
+        );
+        if let Some(r) = self.reorder {
+            link = link.with_reorder(Reorder {
+                probability: r.probability,
+                max_extra_s: r.max_extra_s,
+            });
+        }
+        if let Some(d) = self.duplicate {
+            link = link.with_duplicate(Duplicate {
+                probability: d.probability,
+                max_extra_s: d.max_extra_s,
+            });
+        }
+        Ok(link)
+    }
+}
+
+/// How an r-PBC edge side treats what it receives.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReceiverConfig {
+    /// Reconstruction strategy (default: energy budget).
+    #[serde(default)]
+    pub reconstruction: ReconstructionKind,
+    /// Apply the `sqrt(1 - dT/dt)` gain of Remark 1 to fresh waves.
+    #[serde(default)]
+    pub delay_gain: bool,
+    /// Cap on that gain (default 1: attenuate only, see [`DelayGain`]).
+    #[serde(default)]
+    pub delay_gain_max: Option<f64>,
+}
+
+impl ReceiverConfig {
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if let Some(g) = self.delay_gain_max {
+            if !(g.is_finite() && g >= 1.0) {
+                return Err(invalid("delay_gain_max", g, "must be finite and >= 1"));
+            }
+        }
+        Ok(())
+    }
+
+    /// The delay gain estimator, if enabled.
+    pub fn delay_gain(&self) -> Option<DelayGain> {
+        self.delay_gain
+            .then(|| DelayGain::new(self.delay_gain_max.unwrap_or(1.0)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<LinkConfig, toml::de::Error> {
+        toml::from_str(text)
+    }
+
+    #[test]
+    fn parses_the_documented_example() {
+        let c = parse(
+            r#"
+seed = 11
+delay = { kind = "random-walk", t_min_s = 0.3, t_max_s = 1.0, max_rate = 0.5 }
+loss = { kind = "bernoulli", p = 0.05 }
+reorder = { probability = 0.01, max_extra_s = 0.05 }
+duplicate = { probability = 0.01, max_extra_s = 0.02 }
+"#,
+        )
+        .unwrap();
+        assert_eq!(c.seed, 11);
+        assert!(matches!(
+            c.delay,
+            DelayConfig::RandomWalk {
+                initial_s: None,
+                ..
+            }
+        ));
+        c.validate().unwrap();
+        let link = c.build(0.001, Path::new(".")).unwrap();
+        assert!((0.3..=1.0).contains(&link.current_delay_s()));
+        let r: ReceiverConfig = toml::from_str(
+            r#"reconstruction = "wvm"
+delay_gain = true"#,
+        )
+        .unwrap();
+        assert_eq!(r.reconstruction, ReconstructionKind::Wvm);
+        assert_eq!(parse("").unwrap(), LinkConfig::default());
+        let ge = parse(
+            r#"loss = { kind = "gilbert-elliott", p_good_to_bad = 0.01, p_bad_to_good = 0.3 }"#,
+        )
+        .unwrap();
+        assert_eq!(
+            ge.loss,
+            LossConfig::GilbertElliott {
+                p_good_to_bad: 0.01,
+                p_bad_to_good: 0.3,
+                loss_good: 0.0,
+                loss_bad: 1.0
+            }
+        );
+    }
+
+    #[test]
+    fn unknown_fields_and_kinds_are_errors() {
+        assert!(parse(r#"delay = { kind = "constant", delay_s = 0.1, jitter = 2 }"#).is_err());
+        assert!(parse(r#"delay = { kind = "warp" }"#).is_err());
+        assert!(parse(r#"los = { kind = "none" }"#).is_err());
+        assert!(toml::from_str::<ReceiverConfig>(r#"reconstruction = "magic""#).is_err());
+    }
+
+    #[test]
+    fn validation_names_field_and_value() {
+        let msg = |t: &str| parse(t).unwrap().validate().unwrap_err().to_string();
+        assert_eq!(
+            msg(r#"loss = { kind = "bernoulli", p = 1.5 }"#),
+            "network config: loss.p = 1.5: must be a probability in [0, 1]"
+        );
+        assert_eq!(
+            msg(
+                r#"delay = { kind = "random-walk", t_min_s = 0.8, t_max_s = 0.3, max_rate = 0.5 }"#
+            ),
+            "network config: delay.t_max_s = 0.3: must be >= delay.t_min_s"
+        );
+        assert_eq!(
+            msg(r#"delay = { kind = "constant", delay_s = -0.1 }"#),
+            "network config: delay.delay_s = -0.1: must be finite and >= 0"
+        );
+        assert!(msg(r#"reorder = { probability = 0.1, max_extra_s = nan }"#)
+            .contains("reorder.max_extra_s = NaN"));
+        let e = LinkConfig {
+            delay: DelayConfig::Trace {
+                path: "no/such.csv".into(),
+            },
+            ..Default::default()
+        }
+        .build(0.001, Path::new("/nonexistent"))
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("/nonexistent/no/such.csv"), "{e}");
+        let r = ReceiverConfig {
+            delay_gain_max: Some(0.5),
+            ..Default::default()
+        };
+        assert!(r
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("delay_gain_max = 0.5"));
+    }
+}
