@@ -3,5 +3,7 @@
 //! The `coop` command line and everything that runs: scenario files, the deterministic
 //! simulator, recorders, and the real-time agent processes.
 
+pub mod commands;
 pub mod observe;
 pub mod scenario;
+pub mod sim;

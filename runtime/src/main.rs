@@ -1,7 +1,9 @@
-//! The `coop` command line. Each subcommand lives in its own module of the library; this file only
-//! parses arguments and maps errors to exit codes (2 = bad input, 1 = failure at run time).
+//! The `coop` command line. Each subcommand lives in its own module of the library
+//! (`coop_runtime::commands`); this file only parses arguments and maps failures to exit codes:
+//! 2 = bad input (a scenario file, an argument), 1 = failure while running.
 
 use clap::{Parser, Subcommand};
+use coop_runtime::commands::{self, Failure};
 
 #[derive(Parser)]
 #[command(
@@ -15,13 +17,28 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    /// Run a scenario in the deterministic simulator.
+    Sim(commands::sim::SimArgs),
+    /// Validate a scenario file without running it.
+    Check(commands::check::CheckArgs),
+}
 
 fn main() {
     let cli = Cli::parse();
-    let result: anyhow::Result<()> = match cli.command {};
-    if let Err(error) = result {
-        eprintln!("coop: {error:#}");
-        std::process::exit(1);
+    let result = match &cli.command {
+        Command::Sim(args) => commands::sim::run(args),
+        Command::Check(args) => commands::check::run(args),
+    };
+    match result {
+        Ok(()) => {}
+        Err(Failure::BadInput(e)) => {
+            eprintln!("coop: {e:#}");
+            std::process::exit(2);
+        }
+        Err(Failure::Runtime(e)) => {
+            eprintln!("coop: {e:#}");
+            std::process::exit(1);
+        }
     }
 }

@@ -54,3 +54,16 @@ impl<const N: usize> SubtaskPotential<N> for JointQuadratic {
         h
     }
 }
+
+/// An optional subtask: `None` is `V_p = 0`.
+impl<const N: usize, P: SubtaskPotential<N>> SubtaskPotential<N> for Option<P> {
+    fn value(&self, q: &Vector<N>) -> f64 {
+        self.as_ref().map_or(0.0, |p| p.value(q))
+    }
+    fn gradient(&self, q: &Vector<N>) -> Vector<N> {
+        self.as_ref().map_or_else(Vector::zeros, |p| p.gradient(q))
+    }
+    fn hessian(&self, q: &Vector<N>) -> Matrix<N, N> {
+        self.as_ref().map_or_else(Matrix::zeros, |p| p.hessian(q))
+    }
+}

@@ -49,12 +49,21 @@ impl Source<'_> {
     pub fn position(&self, offset: usize) -> (usize, usize) {
         let before = &self.text[..offset.min(self.text.len())];
         let line = before.matches('\n').count() + 1;
-        let column = before.rfind('\n').map_or(before.len(), |nl| before.len() - nl - 1) + 1;
+        let column = before
+            .rfind('\n')
+            .map_or(before.len(), |nl| before.len() - nl - 1)
+            + 1;
         (line, column)
     }
 
     /// Error at a span.
-    pub fn error(&self, span: Option<Range<usize>>, field: impl Into<String>, value: impl Into<String>, message: impl Into<String>) -> ScenarioError {
+    pub fn error(
+        &self,
+        span: Option<Range<usize>>,
+        field: impl Into<String>,
+        value: impl Into<String>,
+        message: impl Into<String>,
+    ) -> ScenarioError {
         let (line, column) = match span {
             Some(s) => {
                 let (l, c) = self.position(s.start);
@@ -62,6 +71,13 @@ impl Source<'_> {
             }
             None => (None, None),
         };
-        ScenarioError { file: self.file.to_string(), line, column, field: field.into(), value: value.into(), message: message.into() }
+        ScenarioError {
+            file: self.file.to_string(),
+            line,
+            column,
+            field: field.into(),
+            value: value.into(),
+            message: message.into(),
+        }
     }
 }

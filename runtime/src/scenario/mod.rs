@@ -7,4 +7,6 @@ pub mod schema;
 pub mod validate;
 
 pub use error::ScenarioError;
-pub use validate::{load, parse, AgentSpec, EdgeSpec, LeaderSpec, Method, ModelSpec, PotentialSpec, Scenario};
+pub use validate::{
+    load, parse, AgentSpec, EdgeSpec, LeaderSpec, Method, ModelSpec, PotentialSpec, Scenario,
+};

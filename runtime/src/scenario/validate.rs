@@ -63,9 +63,19 @@ pub struct NetworkSpec {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum ModelSpec {
-    PlanarArm { links: Vec<Link>, base: [f64; 2], gravity: f64 },
-    Uav { epsilon: f64, gravity: f64, coordinates: UavCoordinates },
-    PointMass { mass: f64 },
+    PlanarArm {
+        links: Vec<Link>,
+        base: [f64; 2],
+        gravity: f64,
+    },
+    Uav {
+        epsilon: f64,
+        gravity: f64,
+        coordinates: UavCoordinates,
+    },
+    PointMass {
+        mass: f64,
+    },
 }
 
 impl ModelSpec {
@@ -125,7 +135,10 @@ pub struct AgentSpec {
 pub enum PotentialSpec {
     Quadratic,
     /// f(d) of Section 6 with inner radius r and outer radius R_w.
-    Scaled { r: f64, r_w: f64 },
+    Scaled {
+        r: f64,
+        r_w: f64,
+    },
 }
 
 /// An undirected edge; `a < b` (the lower index plays side i of eq. 25).
@@ -143,8 +156,19 @@ pub struct EdgeSpec {
 /// Reads and checks a scenario file.
 pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| ScenarioError { file: file.clone(), line: None, column: None, field: String::new(), value: String::new(), message: format!("cannot read: {e}") })?;
-    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scenario").to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+        file: file.clone(),
+        line: None,
+        column: None,
+        field: String::new(),
+        value: String::new(),
+        message: format!("cannot read: {e}"),
+    })?;
+    let stem = path
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("scenario")
+        .to_string();
     parse(&file, &text, &stem)
 }
 
@@ -170,8 +194,16 @@ fn show(v: &[f64]) -> String {
 }
 
 impl Check<'_> {
-    fn err<T>(&self, span: std::ops::Range<usize>, field: &str, value: impl ToString, message: impl Into<String>) -> Result<T, ScenarioError> {
-        Err(self.src.error(Some(span), field, value.to_string(), message))
+    fn err<T>(
+        &self,
+        span: std::ops::Range<usize>,
+        field: &str,
+        value: impl ToString,
+        message: impl Into<String>,
+    ) -> Result<T, ScenarioError> {
+        Err(self
+            .src
+            .error(Some(span), field, value.to_string(), message))
     }
 
     fn finite(&self, v: &SF64, field: &str) -> Result<f64, ScenarioError> {
@@ -193,16 +225,31 @@ impl Check<'_> {
     fn vector(&self, v: &SVec, len: usize, field: &str) -> Result<Vec<f64>, ScenarioError> {
         let xs = v.get_ref();
         if xs.len() != len {
-            return self.err(v.span(), field, show(xs), format!("needs {len} entries, has {}", xs.len()));
+            return self.err(
+                v.span(),
+                field,
+                show(xs),
+                format!("needs {len} entries, has {}", xs.len()),
+            );
         }
         if let Some(bad) = xs.iter().find(|x| !x.is_finite()) {
-            return self.err(v.span(), field, show(xs), format!("entry {bad} is not a finite number"));
+            return self.err(
+                v.span(),
+                field,
+                show(xs),
+                format!("entry {bad} is not a finite number"),
+            );
         }
         Ok(xs.clone())
     }
 
     /// Diagonal of a positive definite matrix.
-    fn positive_diagonal(&self, v: &SVec, len: usize, field: &str) -> Result<Vec<f64>, ScenarioError> {
+    fn positive_diagonal(
+        &self,
+        v: &SVec,
+        len: usize,
+        field: &str,
+    ) -> Result<Vec<f64>, ScenarioError> {
         let xs = self.vector(v, len, field)?;
         if xs.iter().any(|&x| x <= 0.0) {
             return self.err(v.span(), field, show(&xs), "is the diagonal of a gain matrix that must be positive definite: every entry must be > 0");
@@ -215,17 +262,42 @@ impl Check<'_> {
     }
 
     fn scenario(&self, raw: RawScenario, default_name: &str) -> Result<Scenario, ScenarioError> {
-        let method = Method::parse(raw.method.get_ref()).map_or_else(|| self.err(raw.method.span(), "method", raw.method.get_ref(), "unknown method; use \"ida-pbc\" or \"r-pbc\""), Ok)?;
+        let method = Method::parse(raw.method.get_ref()).map_or_else(
+            || {
+                self.err(
+                    raw.method.span(),
+                    "method",
+                    raw.method.get_ref(),
+                    "unknown method; use \"ida-pbc\" or \"r-pbc\"",
+                )
+            },
+            Ok,
+        )?;
         let duration_s = self.positive(&raw.duration_s, "duration_s")?;
         let period_s = match &raw.control.period_s {
             Some(p) => self.positive(p, "control.period_s")?,
             None => 1e-3,
         };
         if period_s > duration_s {
-            return self.err(raw.control.period_s.as_ref().map_or(raw.duration_s.span(), |p| p.span()), "control.period_s", period_s, format!("is longer than the run (duration_s = {duration_s})"));
+            return self.err(
+                raw.control
+                    .period_s
+                    .as_ref()
+                    .map_or(raw.duration_s.span(), |p| p.span()),
+                "control.period_s",
+                period_s,
+                format!("is longer than the run (duration_s = {duration_s})"),
+            );
         }
         let substeps = match &raw.control.substeps {
-            Some(s) if *s.get_ref() == 0 || *s.get_ref() > 1000 => return self.err(s.span(), "control.substeps", s.get_ref(), "must be between 1 and 1000"),
+            Some(s) if *s.get_ref() == 0 || *s.get_ref() > 1000 => {
+                return self.err(
+                    s.span(),
+                    "control.substeps",
+                    s.get_ref(),
+                    "must be between 1 and 1000",
+                )
+            }
             Some(s) => *s.get_ref(),
             None => 2,
         };
@@ -240,21 +312,39 @@ impl Check<'_> {
             None => None,
             Some(s) => match s.get_ref() {
                 RawImpedance::Named(n) if n == "matched" => None,
-                RawImpedance::Named(n) => return self.err(s.span(), "network.impedance", n, "use \"matched\" or a vector of 2 positive values"),
+                RawImpedance::Named(n) => {
+                    return self.err(
+                        s.span(),
+                        "network.impedance",
+                        n,
+                        "use \"matched\" or a vector of 2 positive values",
+                    )
+                }
                 RawImpedance::PerDimension(v) => {
-                    let v = self.positive_diagonal(&Spanned::new(s.span(), v.clone()), 2, "network.impedance")?;
+                    let v = self.positive_diagonal(
+                        &Spanned::new(s.span(), v.clone()),
+                        2,
+                        "network.impedance",
+                    )?;
                     Some(Self::pair(&v))
                 }
             },
         };
         if raw.agents.is_empty() {
-            return Err(self.src.error(None, "agents", "", "a scenario needs at least one agent"));
+            return Err(self
+                .src
+                .error(None, "agents", "", "a scenario needs at least one agent"));
         }
         let mut agents = Vec::with_capacity(raw.agents.len());
         for (i, a) in raw.agents.iter().enumerate() {
             let spec = self.agent(a, i, method)?;
             if agents.iter().any(|o: &AgentSpec| o.name == spec.name) {
-                return self.err(a.name.span(), &format!("agents[{i}].name"), &spec.name, "is used by another agent; names must be unique");
+                return self.err(
+                    a.name.span(),
+                    &format!("agents[{i}].name"),
+                    &spec.name,
+                    "is used by another agent; names must be unique",
+                );
             }
             agents.push(spec);
         }
@@ -262,13 +352,23 @@ impl Check<'_> {
         for (k, e) in raw.edges.iter().enumerate() {
             let edge = self.edge(e, k, &agents)?;
             if edges.iter().any(|o| o.a == edge.a && o.b == edge.b) {
-                return self.err(e.a.span(), &format!("edges[{k}]"), format!("{} - {}", e.a.get_ref(), e.b.get_ref()), "duplicates an earlier edge");
+                return self.err(
+                    e.a.span(),
+                    &format!("edges[{k}]"),
+                    format!("{} - {}", e.a.get_ref(), e.b.get_ref()),
+                    "duplicates an earlier edge",
+                );
             }
             edges.push(edge);
         }
         self.connected(&agents, &edges)?;
         if agents.len() == 1 && agents[0].leader.is_none() {
-            return Err(self.src.error(None, "agents[0].leader", "", "a single agent has no cooperative input without a leader reference"));
+            return Err(self.src.error(
+                None,
+                "agents[0].leader",
+                "",
+                "a single agent has no cooperative input without a leader reference",
+            ));
         }
         Ok(Scenario {
             name: raw.name.unwrap_or_else(|| default_name.to_string()),
@@ -279,7 +379,13 @@ impl Check<'_> {
             period_s,
             substeps,
             guard,
-            network: NetworkSpec { impedance, delay: raw.network.delay, loss: raw.network.loss, reconstruction: raw.network.reconstruction, delay_gain: raw.network.delay_gain.unwrap_or(true) },
+            network: NetworkSpec {
+                impedance,
+                delay: raw.network.delay,
+                loss: raw.network.loss,
+                reconstruction: raw.network.reconstruction,
+                delay_gain: raw.network.delay_gain.unwrap_or(true),
+            },
             agents,
             edges,
         })
@@ -289,7 +395,12 @@ impl Check<'_> {
         let field = |f: &str| format!("agents[{i}].{f}");
         let name = a.name.get_ref().trim().to_string();
         if name.is_empty() || name.contains(['/', ' ']) {
-            return self.err(a.name.span(), &field("name"), &name, "must be non-empty, without spaces or '/' (it names shared-memory services)");
+            return self.err(
+                a.name.span(),
+                &field("name"),
+                &name,
+                "must be non-empty, without spaces or '/' (it names shared-memory services)",
+            );
         }
         let gravity = match &a.gravity {
             Some(g) => self.finite(g, &field("gravity"))?,
@@ -298,24 +409,48 @@ impl Check<'_> {
         let model = match a.model.get_ref().as_str() {
             "planar-arm" => {
                 let Some(links) = &a.links else {
-                    return self.err(a.model.span(), &field("links"), "", "a planar-arm needs `links = [{ length, mass, inertia }, ...]`");
+                    return self.err(
+                        a.model.span(),
+                        &field("links"),
+                        "",
+                        "a planar-arm needs `links = [{ length, mass, inertia }, ...]`",
+                    );
                 };
                 if !(2..=4).contains(&links.len()) {
-                    return self.err(a.model.span(), &field("links"), links.len(), "planar arms with 2 to 4 links are supported");
+                    return self.err(
+                        a.model.span(),
+                        &field("links"),
+                        links.len(),
+                        "planar arms with 2 to 4 links are supported",
+                    );
                 }
                 let mut out = Vec::with_capacity(links.len());
                 for (k, l) in links.iter().enumerate() {
-                    let inertia = self.finite(&l.inertia, &field(&format!("links[{k}].inertia")))?;
+                    let inertia =
+                        self.finite(&l.inertia, &field(&format!("links[{k}].inertia")))?;
                     if inertia < 0.0 {
-                        return self.err(l.inertia.span(), &field(&format!("links[{k}].inertia")), inertia, "must be >= 0");
+                        return self.err(
+                            l.inertia.span(),
+                            &field(&format!("links[{k}].inertia")),
+                            inertia,
+                            "must be >= 0",
+                        );
                     }
-                    out.push(Link { length: self.positive(&l.length, &field(&format!("links[{k}].length")))?, mass: self.positive(&l.mass, &field(&format!("links[{k}].mass")))?, inertia });
+                    out.push(Link {
+                        length: self.positive(&l.length, &field(&format!("links[{k}].length")))?,
+                        mass: self.positive(&l.mass, &field(&format!("links[{k}].mass")))?,
+                        inertia,
+                    });
                 }
                 let base = match &a.base {
                     Some(b) => Self::pair(&self.vector(b, 2, &field("base"))?),
                     None => [0.0, 0.0],
                 };
-                ModelSpec::PlanarArm { links: out, base, gravity }
+                ModelSpec::PlanarArm {
+                    links: out,
+                    base,
+                    gravity,
+                }
             }
             "uav" => {
                 let epsilon = match &a.epsilon {
@@ -331,10 +466,24 @@ impl Check<'_> {
                                 None => self.err(a.model.span(), &field(&format!("ida_pbc.{n}")), "", "the UAV's cooperative coordinates need the IDA-PBC gains k1, k2, k3"),
                             }
                         };
-                        let (k1, k2, k3) = (get(ida.and_then(|x| x.k1.as_ref()), "k1")?, get(ida.and_then(|x| x.k2.as_ref()), "k2")?, get(ida.and_then(|x| x.k3.as_ref()), "k3")?);
-                        let k2_span = ida.and_then(|x| x.k2.as_ref()).map(|v| v.span()).unwrap_or(a.model.span());
+                        let (k1, k2, k3) = (
+                            get(ida.and_then(|x| x.k1.as_ref()), "k1")?,
+                            get(ida.and_then(|x| x.k2.as_ref()), "k2")?,
+                            get(ida.and_then(|x| x.k3.as_ref()), "k3")?,
+                        );
+                        let k2_span = ida
+                            .and_then(|x| x.k2.as_ref())
+                            .map(|v| v.span())
+                            .unwrap_or(a.model.span());
                         if k1 - epsilon * k2 <= 0.0 {
-                            return self.err(k2_span, &field("ida_pbc.k2"), k2, format!("needs k1 - epsilon k2 > 0 (k1 = {k1}, epsilon = {epsilon})"));
+                            return self.err(
+                                k2_span,
+                                &field("ida_pbc.k2"),
+                                k2,
+                                format!(
+                                    "needs k1 - epsilon k2 > 0 (k1 = {k1}, epsilon = {epsilon})"
+                                ),
+                            );
                         }
                         if k3 <= epsilon * k1 || k2 * k3 <= k1 * k1 {
                             return self.err(k2_span, &field("ida_pbc.k3"), k3, "M_d must be positive definite: needs k3 > epsilon k1 and k2 k3 > k1^2 (algorithms.md 4.2)");
@@ -342,9 +491,20 @@ impl Check<'_> {
                         UavCoordinates::Assumption1 { k1, k2, k3 }
                     }
                     Some("landing-gear") => UavCoordinates::LandingGear,
-                    Some(other) => return self.err(a.coordinates.as_ref().unwrap().span(), &field("coordinates"), other, "use \"assumption-1\" or \"landing-gear\""),
+                    Some(other) => {
+                        return self.err(
+                            a.coordinates.as_ref().unwrap().span(),
+                            &field("coordinates"),
+                            other,
+                            "use \"assumption-1\" or \"landing-gear\"",
+                        )
+                    }
                 };
-                ModelSpec::Uav { epsilon, gravity, coordinates }
+                ModelSpec::Uav {
+                    epsilon,
+                    gravity,
+                    coordinates,
+                }
             }
             "point-mass" => {
                 let mass = match &a.mass {
@@ -353,7 +513,14 @@ impl Check<'_> {
                 };
                 ModelSpec::PointMass { mass }
             }
-            other => return self.err(a.model.span(), &field("model"), other, "unknown model; use \"planar-arm\", \"uav\" or \"point-mass\""),
+            other => {
+                return self.err(
+                    a.model.span(),
+                    &field("model"),
+                    other,
+                    "unknown model; use \"planar-arm\", \"uav\" or \"point-mass\"",
+                )
+            }
         };
         let (n, m) = model.dims();
         let q0 = self.vector(&a.q0, n, &field("q0"))?;
@@ -365,7 +532,10 @@ impl Check<'_> {
             Some(ida) => Some(IdaSpec {
                 kv: self.positive_diagonal(&ida.kv, m, &field("ida_pbc.kv"))?,
                 uav_gains: match &model {
-                    ModelSpec::Uav { coordinates: UavCoordinates::Assumption1 { k1, k2, k3 }, .. } => Some((*k1, *k2, *k3)),
+                    ModelSpec::Uav {
+                        coordinates: UavCoordinates::Assumption1 { k1, k2, k3 },
+                        ..
+                    } => Some((*k1, *k2, *k3)),
                     _ => None,
                 },
             }),
@@ -380,16 +550,37 @@ impl Check<'_> {
                 let subtask = match &r.subtask {
                     Some(s) => {
                         if null_space_xi.is_none() {
-                            return self.err(s.joint.span(), &field("r_pbc.subtask"), "", "a subtask acts in the null space: set r_pbc.null_space_xi too");
+                            return self.err(
+                                s.joint.span(),
+                                &field("r_pbc.subtask"),
+                                "",
+                                "a subtask acts in the null space: set r_pbc.null_space_xi too",
+                            );
                         }
                         if *s.joint.get_ref() >= n {
-                            return self.err(s.joint.span(), &field("r_pbc.subtask.joint"), s.joint.get_ref(), format!("the model has joints 0..{}", n - 1));
+                            return self.err(
+                                s.joint.span(),
+                                &field("r_pbc.subtask.joint"),
+                                s.joint.get_ref(),
+                                format!("the model has joints 0..{}", n - 1),
+                            );
                         }
-                        let stiffness = self.finite(&s.stiffness, &field("r_pbc.subtask.stiffness"))?;
+                        let stiffness =
+                            self.finite(&s.stiffness, &field("r_pbc.subtask.stiffness"))?;
                         if stiffness < 0.0 {
-                            return self.err(s.stiffness.span(), &field("r_pbc.subtask.stiffness"), stiffness, "must be >= 0");
+                            return self.err(
+                                s.stiffness.span(),
+                                &field("r_pbc.subtask.stiffness"),
+                                stiffness,
+                                "must be >= 0",
+                            );
                         }
-                        Some(JointQuadratic { joint: *s.joint.get_ref(), stiffness, reference: self.finite(&s.reference, &field("r_pbc.subtask.reference"))? })
+                        Some(JointQuadratic {
+                            joint: *s.joint.get_ref(),
+                            stiffness,
+                            reference: self
+                                .finite(&s.reference, &field("r_pbc.subtask.reference"))?,
+                        })
                     }
                     None => None,
                 };
@@ -397,7 +588,9 @@ impl Check<'_> {
                     lambda: self.positive(&r.lambda, &field("r_pbc.lambda"))?,
                     gamma: self.positive(&r.gamma, &field("r_pbc.gamma"))?,
                     mz: match &r.mz {
-                        Some(mz) => Self::pair(&self.positive_diagonal(mz, 2, &field("r_pbc.mz"))?),
+                        Some(mz) => {
+                            Self::pair(&self.positive_diagonal(mz, 2, &field("r_pbc.mz"))?)
+                        }
                         None => [1.0, 1.0],
                     },
                     null_space_xi,
@@ -407,56 +600,134 @@ impl Check<'_> {
             None => None,
         };
         match method {
-            Method::IdaPbc if ida.is_none() => return self.err(a.name.span(), &field("ida_pbc"), "", "the scenario's method is ida-pbc: add an [agents.ida_pbc] table with kv"),
-            Method::RPbc if rpbc.is_none() => return self.err(a.name.span(), &field("r_pbc"), "", "the scenario's method is r-pbc: add an [agents.r_pbc] table with lambda and gamma"),
-            Method::RPbc if n != m => return self.err(a.model.span(), &field("model"), model.kind(), "r-PBC needs a fully actuated agent (Section 5); use ida-pbc"),
+            Method::IdaPbc if ida.is_none() => {
+                return self.err(
+                    a.name.span(),
+                    &field("ida_pbc"),
+                    "",
+                    "the scenario's method is ida-pbc: add an [agents.ida_pbc] table with kv",
+                )
+            }
+            Method::RPbc if rpbc.is_none() => return self.err(
+                a.name.span(),
+                &field("r_pbc"),
+                "",
+                "the scenario's method is r-pbc: add an [agents.r_pbc] table with lambda and gamma",
+            ),
+            Method::RPbc if n != m => {
+                return self.err(
+                    a.model.span(),
+                    &field("model"),
+                    model.kind(),
+                    "r-PBC needs a fully actuated agent (Section 5); use ida-pbc",
+                )
+            }
             _ => {}
         }
         let leader = match &a.leader {
             Some(l) => {
                 let b = self.vector(&l.b, 2, &field("leader.b"))?;
                 if b.iter().any(|&x| x < 0.0) || b.iter().all(|&x| x == 0.0) {
-                    return self.err(l.b.span(), &field("leader.b"), show(&b), "is the diagonal of B_i: entries >= 0, not all zero");
+                    return self.err(
+                        l.b.span(),
+                        &field("leader.b"),
+                        show(&b),
+                        "is the diagonal of B_i: entries >= 0, not all zero",
+                    );
                 }
-                Some(LeaderSpec { b: Self::pair(&b), z_star: Self::pair(&self.vector(&l.z_star, 2, &field("leader.z_star"))?) })
+                Some(LeaderSpec {
+                    b: Self::pair(&b),
+                    z_star: Self::pair(&self.vector(&l.z_star, 2, &field("leader.z_star"))?),
+                })
             }
             None => None,
         };
-        Ok(AgentSpec { name, model, q0, q_dot0, ida, rpbc, leader })
+        Ok(AgentSpec {
+            name,
+            model,
+            q0,
+            q_dot0,
+            ida,
+            rpbc,
+            leader,
+        })
     }
 
     fn edge(&self, e: &RawEdge, k: usize, agents: &[AgentSpec]) -> Result<EdgeSpec, ScenarioError> {
         let field = |f: &str| format!("edges[{k}].{f}");
-        let index = |n: &Spanned<String>, f: &str| match agents.iter().position(|a| &a.name == n.get_ref()) {
-            Some(i) => Ok(i),
-            None => self.err(n.span(), &field(f), n.get_ref(), format!("no agent has this name (agents: {})", agents.iter().map(|a| a.name.as_str()).collect::<Vec<_>>().join(", "))),
-        };
+        let index =
+            |n: &Spanned<String>, f: &str| match agents.iter().position(|a| &a.name == n.get_ref())
+            {
+                Some(i) => Ok(i),
+                None => self.err(
+                    n.span(),
+                    &field(f),
+                    n.get_ref(),
+                    format!(
+                        "no agent has this name (agents: {})",
+                        agents
+                            .iter()
+                            .map(|a| a.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                ),
+            };
         let (ia, ib) = (index(&e.a, "a")?, index(&e.b, "b")?);
         if ia == ib {
-            return self.err(e.b.span(), &field("b"), e.b.get_ref(), "an edge joins two different agents");
+            return self.err(
+                e.b.span(),
+                &field("b"),
+                e.b.get_ref(),
+                "an edge joins two different agents",
+            );
         }
         let potential = match e.potential.as_ref().map(|p| p.get_ref().as_str()) {
             None | Some("quadratic") => PotentialSpec::Quadratic,
             Some("scaled") => {
                 let need = |v: &Option<SF64>, n: &str| match v {
                     Some(v) => self.positive(v, &field(n)),
-                    None => self.err(e.potential.as_ref().unwrap().span(), &field(n), "", "the scaled potential needs r and r_w"),
+                    None => self.err(
+                        e.potential.as_ref().unwrap().span(),
+                        &field(n),
+                        "",
+                        "the scaled potential needs r and r_w",
+                    ),
                 };
                 let (r, r_w) = (need(&e.r, "r")?, need(&e.r_w, "r_w")?);
                 if r >= 2.0 * r_w {
-                    return self.err(e.r.as_ref().unwrap().span(), &field("r"), r, format!("needs r < 2 r_w (r_w = {r_w})"));
+                    return self.err(
+                        e.r.as_ref().unwrap().span(),
+                        &field("r"),
+                        r,
+                        format!("needs r < 2 r_w (r_w = {r_w})"),
+                    );
                 }
                 PotentialSpec::Scaled { r, r_w }
             }
-            Some(other) => return self.err(e.potential.as_ref().unwrap().span(), &field("potential"), other, "use \"quadratic\" or \"scaled\""),
+            Some(other) => {
+                return self.err(
+                    e.potential.as_ref().unwrap().span(),
+                    &field("potential"),
+                    other,
+                    "use \"quadratic\" or \"scaled\"",
+                )
+            }
         };
         let gain = match potential {
-            PotentialSpec::Quadratic => Self::pair(&self.positive_diagonal(&e.gain, 2, &field("gain"))?),
+            PotentialSpec::Quadratic => {
+                Self::pair(&self.positive_diagonal(&e.gain, 2, &field("gain"))?)
+            }
             PotentialSpec::Scaled { .. } => {
-                let g = self.positive_diagonal(&e.gain, 1, &field("gain")).map_err(|mut err| {
-                    err.message = format!("{} (the scaled potential A f(d) takes one scalar gain)", err.message);
-                    err
-                })?;
+                let g = self
+                    .positive_diagonal(&e.gain, 1, &field("gain"))
+                    .map_err(|mut err| {
+                        err.message = format!(
+                            "{} (the scaled potential A f(d) takes one scalar gain)",
+                            err.message
+                        );
+                        err
+                    })?;
                 [g[0], g[0]]
             }
         };
@@ -470,7 +741,13 @@ impl Check<'_> {
             std::mem::swap(&mut a, &mut b);
             z_star = [-z_star[0], -z_star[1]];
         }
-        Ok(EdgeSpec { a, b, gain, z_star, potential })
+        Ok(EdgeSpec {
+            a,
+            b,
+            gain,
+            z_star,
+            potential,
+        })
     }
 
     fn connected(&self, agents: &[AgentSpec], edges: &[EdgeSpec]) -> Result<(), ScenarioError> {
@@ -485,7 +762,13 @@ impl Check<'_> {
             component[start] = count;
             while let Some(v) = stack.pop() {
                 for e in edges {
-                    let w = if e.a == v { e.b } else if e.b == v { e.a } else { continue };
+                    let w = if e.a == v {
+                        e.b
+                    } else if e.b == v {
+                        e.a
+                    } else {
+                        continue;
+                    };
                     if component[w] == usize::MAX {
                         component[w] = count;
                         stack.push(w);
@@ -495,8 +778,27 @@ impl Check<'_> {
             count += 1;
         }
         if count > 1 {
-            let groups: Vec<String> = (0..count).map(|c| format!("{{{}}}", (0..n).filter(|&i| component[i] == c).map(|i| agents[i].name.as_str()).collect::<Vec<_>>().join(", "))).collect();
-            return Err(self.src.error(None, "edges", "", format!("the graph is not connected; components: {}", groups.join(" "))));
+            let groups: Vec<String> = (0..count)
+                .map(|c| {
+                    format!(
+                        "{{{}}}",
+                        (0..n)
+                            .filter(|&i| component[i] == c)
+                            .map(|i| agents[i].name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )
+                })
+                .collect();
+            return Err(self.src.error(
+                None,
+                "edges",
+                "",
+                format!(
+                    "the graph is not connected; components: {}",
+                    groups.join(" ")
+                ),
+            ));
         }
         Ok(())
     }

@@ -1,0 +1,125 @@
+//! Builds the simulated agents of a checked scenario.
+
+use super::agent::{Agent, SimAgent};
+use crate::scenario::{AgentSpec, Method, ModelSpec, Scenario};
+use coop_agents::laws::r_pbc::NullSpace;
+use coop_agents::laws::{
+    ConstantInertia, GravityCompensation, IdaPbc, JointQuadratic, RPbc, SingularityGuard,
+    Theorem6Form, UavJ2, UavSolution,
+};
+use coop_agents::models::planar_arm::Link;
+use coop_agents::models::{PlanarArm, PointMass, Uav};
+use coop_agents::{Matrix, MechanicalModel, Vector};
+
+/// The agents of `scenario`, in file order.
+pub fn agents(scenario: &Scenario) -> Vec<Box<dyn Agent>> {
+    scenario
+        .agents
+        .iter()
+        .map(|a| agent(a, scenario.method, &scenario.guard))
+        .collect()
+}
+
+fn agent(spec: &AgentSpec, method: Method, guard: &SingularityGuard) -> Box<dyn Agent> {
+    match &spec.model {
+        ModelSpec::PlanarArm {
+            links,
+            base,
+            gravity,
+        } => match links.len() {
+            2 => fully_actuated(arm::<2>(links, *base, *gravity), spec, method, guard),
+            3 => fully_actuated(arm::<3>(links, *base, *gravity), spec, method, guard),
+            _ => fully_actuated(arm::<4>(links, *base, *gravity), spec, method, guard),
+        },
+        ModelSpec::PointMass { mass } => {
+            fully_actuated(PointMass::<2> { mass: *mass }, spec, method, guard)
+        }
+        ModelSpec::Uav {
+            epsilon,
+            gravity,
+            coordinates,
+        } => {
+            // Validation guarantees IDA-PBC with the solution gains for a UAV.
+            let ida = spec.ida.as_ref().expect("validated: UAV has ida_pbc");
+            let (k1, k2, k3) = ida.uav_gains.unwrap_or((2.0, 6.67, 1.02));
+            let model = Uav {
+                epsilon: *epsilon,
+                gravity: *gravity,
+                coordinates: *coordinates,
+            };
+            let solution = UavSolution {
+                k1,
+                k2,
+                k3,
+                epsilon: *epsilon,
+                gravity: *gravity,
+                damping: Vector::<2>::from_column_slice(&ida.kv),
+                j2: UavJ2::Corrected,
+            };
+            Box::new(SimAgent::<3, 2, _, _>::new(
+                model,
+                IdaPbc::new(solution),
+                &spec.q0,
+                &spec.q_dot0,
+            ))
+        }
+    }
+}
+
+fn arm<const N: usize>(links: &[Link], base: [f64; 2], gravity: f64) -> PlanarArm<N> {
+    PlanarArm {
+        links: std::array::from_fn(|k| links[k]),
+        base,
+        gravity,
+    }
+}
+
+fn fully_actuated<const N: usize, Mo>(
+    model: Mo,
+    spec: &AgentSpec,
+    method: Method,
+    guard: &SingularityGuard,
+) -> Box<dyn Agent>
+where
+    Mo: MechanicalModel<N, N, 2> + 'static,
+{
+    match method {
+        Method::IdaPbc => {
+            let ida = spec.ida.as_ref().expect("validated: ida_pbc present");
+            let law = IdaPbc::new(GravityCompensation::<N> {
+                damping: Vector::<N>::from_column_slice(&ida.kv),
+            });
+            Box::new(SimAgent::<N, N, _, _>::new(
+                model,
+                law,
+                &spec.q0,
+                &spec.q_dot0,
+            ))
+        }
+        Method::RPbc => {
+            let r = spec.rpbc.as_ref().expect("validated: r_pbc present");
+            let inertia = ConstantInertia::new(Matrix::<2, 2>::from_diagonal(&Vector::<2>::new(
+                r.mz[0], r.mz[1],
+            )))
+            .expect("validated: M_z > 0");
+            let null_space = r.null_space_xi.map(|xi| NullSpace {
+                xi,
+                subtask: r.subtask.map(|s| JointQuadratic { ..s }),
+            });
+            let law = RPbc {
+                lambda: r.lambda,
+                gamma: r.gamma,
+                inertia,
+                null_space,
+                guard: *guard,
+                form: Theorem6Form::Corrected,
+            };
+            Box::new(SimAgent::<N, N, _, _>::new(
+                model,
+                law,
+                &spec.q0,
+                &spec.q_dot0,
+            ))
+        }
+    }
+}

@@ -1,0 +1,348 @@
+//! The deterministic single-process simulator behind `coop sim`.
+//!
+//! Every agent runs at the scenario's control period with a zero-order hold of its input and an
+//! RK4 integration of its plant (eq. 1a) in `substeps` equal steps per period. The network
+//! between the agents uses the same edge, link and reconstruction code as the agent processes.
+//! The same file gives bit-identical results on every run: no clocks, no threads, no hash maps,
+//! and every random draw comes from the scenario's seed.
+
+pub mod agent;
+pub mod build;
+pub mod edges;
+pub mod summary;
+
+use crate::observe::{AgentMeta, AgentSample, EdgeMeta, EdgeSample, RunMeta, RunObserver};
+use crate::scenario::{Method, Scenario};
+use agent::{Agent, V2};
+use edges::SimEdge;
+use std::time::Instant;
+use summary::{AgentSummary, EdgeSummary, EnergySummary, LinkSummary, Summary};
+
+/// Options of one run.
+#[derive(Clone, Debug, Default)]
+pub struct SimOptions {
+    /// Override of the scenario's duration (s).
+    pub duration_s: Option<f64>,
+    /// Show a progress bar when the run takes more than a second (only on a terminal).
+    pub progress: bool,
+}
+
+/// Why a run stopped early.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error(transparent)]
+    Edge(#[from] edges::EdgeBuildError),
+    #[error("agent {agent}: {fault}")]
+    Agent {
+        agent: String,
+        fault: agent::AgentFault,
+    },
+    #[error("observer: {0:#}")]
+    Observer(anyhow::Error),
+}
+
+/// Per-agent running statistics.
+struct AgentStats {
+    path: f64,
+    last_z: V2,
+    max_tau: Vec<f64>,
+    singular: u64,
+}
+
+/// Per-edge running statistics: the last time the error was at or above each threshold.
+struct EdgeStats {
+    last_above_cm: Option<f64>,
+    last_above_mm: Option<f64>,
+    error: f64,
+}
+
+/// The run's metadata for observers.
+pub fn meta(scenario: &Scenario) -> RunMeta {
+    RunMeta {
+        scenario: scenario.name.clone(),
+        period_s: scenario.period_s,
+        agents: scenario
+            .agents
+            .iter()
+            .map(|a| {
+                let (n, m) = a.model.dims();
+                AgentMeta {
+                    name: a.name.clone(),
+                    model: a.model.kind().to_string(),
+                    method: scenario.method.as_str().to_string(),
+                    n,
+                    m,
+                    l: 2,
+                }
+            })
+            .collect(),
+        edges: scenario
+            .edges
+            .iter()
+            .map(|e| EdgeMeta {
+                a: e.a,
+                b: e.b,
+                z_star: e.z_star.to_vec(),
+            })
+            .collect(),
+    }
+}
+
+/// Runs `scenario` to the end, feeding every sample to `observers`.
+pub fn run(
+    scenario: &Scenario,
+    options: &SimOptions,
+    observers: &mut [&mut dyn RunObserver],
+) -> Result<Summary, SimError> {
+    let wall = Instant::now();
+    let duration = options.duration_s.unwrap_or(scenario.duration_s);
+    let ts = scenario.period_s;
+    let steps = (duration / ts).round() as u64;
+    let mut agents: Vec<Box<dyn Agent>> = build::agents(scenario);
+    let mut edges: Vec<SimEdge> = scenario
+        .edges
+        .iter()
+        .enumerate()
+        .map(|(k, e)| SimEdge::new(k, e, scenario))
+        .collect::<Result<_, _>>()?;
+    let meta = meta(scenario);
+    for o in observers.iter_mut() {
+        o.start(&meta).map_err(SimError::Observer)?;
+    }
+    let n_agents = agents.len();
+    let mut outputs = vec![V2::zeros(); n_agents];
+    let mut coop = vec![V2::zeros(); n_agents];
+    let mut agent_stats: Vec<AgentStats> = agents
+        .iter_mut()
+        .map(|a| {
+            a.measure();
+            AgentStats {
+                path: 0.0,
+                last_z: a.z(),
+                max_tau: vec![0.0; a.dims().1],
+                singular: 0,
+            }
+        })
+        .collect();
+    let mut edge_stats: Vec<EdgeStats> = edges
+        .iter()
+        .map(|_| EdgeStats {
+            last_above_cm: None,
+            last_above_mm: None,
+            error: f64::NAN,
+        })
+        .collect();
+    let mut hd_prev: Option<f64> = None;
+    let mut hd_max_increase = f64::NEG_INFINITY;
+    let mut progress = Progress::new(options.progress, steps);
+
+    for k in 0..=steps {
+        let t = k as f64 * ts;
+        for (i, a) in agents.iter_mut().enumerate() {
+            outputs[i] = a.measure();
+            coop[i] = V2::zeros();
+        }
+        let mut potential_total = 0.0;
+        for (e, edge) in edges.iter_mut().enumerate() {
+            let (ia, ib) = (edge.spec.a, edge.spec.b);
+            let tick = edge.step(k, t, ts, [outputs[ia], outputs[ib]]);
+            coop[ia] += tick.coop[0];
+            coop[ib] += tick.coop[1];
+            potential_total += tick.potential_j;
+            // Consensus error on the true coordinates, eq. 5.
+            let err = (agents[ia].z() - agents[ib].z()
+                + V2::new(edge.spec.z_star[0], edge.spec.z_star[1]))
+            .norm();
+            let st = &mut edge_stats[e];
+            st.error = err;
+            if err >= 0.01 {
+                st.last_above_cm = Some(t);
+            }
+            if err >= 0.001 {
+                st.last_above_mm = Some(t);
+            }
+            let sample = EdgeSample {
+                t_s: t,
+                wave_a: &tick.wave[0],
+                wave_b: &tick.wave[1],
+                power_a_w: tick.power_w[0],
+                power_b_w: tick.power_w[1],
+                ledger_j: edge.ledger.energy_j(),
+                error_m: err,
+            };
+            for o in observers.iter_mut() {
+                o.edge(e, &sample);
+            }
+        }
+        // Leader terms (eqs 24 and 30 with r*_i = lambda z*_i): r-PBC adds B (lambda z* - r) to
+        // tau_c; IDA-PBC adds B (z - z*) to dVc/dz.
+        for (i, spec) in scenario.agents.iter().enumerate() {
+            if let Some(l) = &spec.leader {
+                let (b, zs) = (V2::new(l.b[0], l.b[1]), V2::new(l.z_star[0], l.z_star[1]));
+                match scenario.method {
+                    Method::RPbc => {
+                        let lambda = spec.rpbc.as_ref().map_or(1.0, |r| r.lambda);
+                        coop[i] += (zs * lambda - outputs[i]).component_mul(&b);
+                    }
+                    Method::IdaPbc => {
+                        let e = agents[i].z() - zs;
+                        coop[i] += e.component_mul(&b);
+                        potential_total += 0.5 * e.dot(&e.component_mul(&b));
+                    }
+                }
+            }
+        }
+        let mut hd = potential_total;
+        for (i, a) in agents.iter_mut().enumerate() {
+            a.command(&coop[i], t).map_err(|fault| SimError::Agent {
+                agent: scenario.agents[i].name.clone(),
+                fault,
+            })?;
+            let s = a.signals();
+            hd += s.storage_j;
+            let st = &mut agent_stats[i];
+            let z = a.z();
+            st.path += (z - st.last_z).norm();
+            st.last_z = z;
+            for (m, tau) in st.max_tau.iter_mut().enumerate() {
+                *tau = tau.max(s.tau[m].abs());
+            }
+            st.singular += u64::from(s.singular);
+            let sample = AgentSample {
+                t_s: t,
+                q: &s.q[..s.n],
+                q_dot: &s.q_dot[..s.n],
+                z: &s.z,
+                z_dot: &s.z_dot,
+                r: &s.y,
+                tau: &s.tau[..s.m],
+                tau_c: &s.coop,
+                energy_j: s.energy_j,
+                storage_j: s.storage_j,
+                outline: &s.outline[..s.outline_len],
+                singular: s.singular,
+            };
+            for o in observers.iter_mut() {
+                o.agent(i, &sample);
+            }
+        }
+        if scenario.method == Method::IdaPbc {
+            if let Some(prev) = hd_prev {
+                hd_max_increase = hd_max_increase.max(hd - prev);
+            }
+            hd_prev = Some(hd);
+        }
+        if k == steps {
+            break;
+        }
+        for a in agents.iter_mut() {
+            a.advance(ts, scenario.substeps);
+        }
+        progress.tick(k, wall.elapsed().as_secs_f64());
+    }
+    progress.finish();
+    for o in observers.iter_mut() {
+        o.finish().map_err(SimError::Observer)?;
+    }
+
+    let names = |i: usize| scenario.agents[i].name.clone();
+    let channel_min = edges
+        .iter()
+        .map(|e| e.ledger.min_energy_j())
+        .fold(f64::INFINITY, f64::min);
+    Ok(Summary {
+        scenario: scenario.name.clone(),
+        duration_s: steps as f64 * ts,
+        agents: agents
+            .iter()
+            .enumerate()
+            .map(|(i, a)| {
+                let s = a.signals();
+                AgentSummary {
+                    name: names(i),
+                    model: a.kind().to_string(),
+                    method: a.method().to_string(),
+                    z_final: s.z,
+                    q_final: s.q[..s.n].to_vec(),
+                    path_length_m: agent_stats[i].path,
+                    max_abs_tau: agent_stats[i].max_tau.clone(),
+                    singular_steps: agent_stats[i].singular,
+                }
+            })
+            .collect(),
+        edges: edges
+            .iter()
+            .zip(&edge_stats)
+            .map(|(e, st)| {
+                let below = |last: Option<f64>| match last {
+                    None => Some(0.0),
+                    Some(t) if t + 0.5 * ts < steps as f64 * ts => Some(t + ts),
+                    Some(_) => None,
+                };
+                EdgeSummary {
+                    a: names(e.spec.a),
+                    b: names(e.spec.b),
+                    error_final_m: st.error,
+                    t_below_1cm_s: below(st.last_above_cm),
+                    t_below_1mm_s: below(st.last_above_mm),
+                    channel_min_j: (scenario.method == Method::RPbc)
+                        .then(|| e.ledger.min_energy_j()),
+                }
+            })
+            .collect(),
+        energy: EnergySummary {
+            hd_max_increase_per_step_j: (scenario.method == Method::IdaPbc
+                && hd_max_increase.is_finite())
+            .then_some(hd_max_increase),
+            channel_min_j: (scenario.method == Method::RPbc && channel_min.is_finite())
+                .then_some(channel_min),
+        },
+        wall_time_s: wall.elapsed().as_secs_f64(),
+        method: scenario.method.as_str().to_string(),
+        period_s: ts,
+        steps,
+        integrator: format!("rk4 x{} per period (zero-order hold)", scenario.substeps),
+        links: Vec::<LinkSummary>::new(),
+    })
+}
+
+/// A progress bar that appears only when a run takes more than a second and stderr is a terminal.
+struct Progress {
+    enabled: bool,
+    steps: u64,
+    bar: Option<indicatif::ProgressBar>,
+}
+
+impl Progress {
+    fn new(enabled: bool, steps: u64) -> Self {
+        use std::io::IsTerminal;
+        Self {
+            enabled: enabled && std::io::stderr().is_terminal(),
+            steps,
+            bar: None,
+        }
+    }
+    fn tick(&mut self, k: u64, elapsed_s: f64) {
+        if !self.enabled || k % 1024 != 0 {
+            return;
+        }
+        if self.bar.is_none() && elapsed_s > 1.0 {
+            let bar = indicatif::ProgressBar::new(self.steps);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} steps  {elapsed} elapsed, {eta} left",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            self.bar = Some(bar);
+        }
+        if let Some(bar) = &self.bar {
+            bar.set_position(k);
+        }
+    }
+    fn finish(&mut self) {
+        if let Some(bar) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+    }
+}
