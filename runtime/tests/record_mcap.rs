@@ -275,3 +275,70 @@ fn a_file_that_is_not_mcap_is_an_error_not_a_panic() {
     assert_eq!(s.sample_count(), 0);
     assert!(s.stopped_early.is_some());
 }
+
+#[test]
+fn extra_json_channels_carry_process_statistics() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("extra.mcap");
+    let mut rec = McapRecorder::create(&path).unwrap();
+    rec.start(&synth::meta()).unwrap();
+    let schema = r#"{"type": "object", "properties": {"p99_us": {"type": "number"}}}"#;
+    let timing = rec
+        .add_json_channel("/timing/arm1", "coop.Timing", schema)
+        .unwrap();
+    synth::drive(&mut rec, 0, 10);
+    rec.write_json(timing, 0.01, br#"{"p99_us": 12.5}"#);
+    rec.finish().unwrap();
+
+    let bytes = std::fs::read(&path).unwrap();
+    let timing: Vec<_> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == "/timing/arm1")
+        .collect();
+    assert_eq!(timing.len(), 1);
+    assert_eq!(timing[0].log_time, 10_000_000);
+    assert_eq!(&timing[0].data[..], br#"{"p99_us": 12.5}"#);
+    // Summary ignores channels it does not know.
+    let s = Summary::open(&path).unwrap();
+    assert_eq!(s.sample_count(), 5 * 10);
+}
+
+#[test]
+fn dropping_the_recorder_without_finish_still_completes_the_file() {
+    // Unwinding (a panic in the run loop) drops the recorder; mcap's writer then writes the
+    // footer itself.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("dropped.mcap");
+    {
+        let mut rec = McapRecorder::create(&path).unwrap();
+        rec.start(&synth::meta()).unwrap();
+        synth::drive(&mut rec, 0, 50);
+    }
+    let s = Summary::open(&path).unwrap();
+    assert!(s.complete);
+    assert_eq!(s.sample_count(), 5 * 50);
+}
+
+#[test]
+fn uncompressed_recordings_read_back_the_same() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("z.mcap"), dir.path().join("plain.mcap"));
+    record(&a, RecordOptions::default());
+    record(
+        &b,
+        RecordOptions {
+            compress: false,
+            ..RecordOptions::default()
+        },
+    );
+    let (sa, sb) = (Summary::open(&a).unwrap(), Summary::open(&b).unwrap());
+    assert_eq!(sa.agents, sb.agents);
+    assert_eq!(sa.edges, sb.edges);
+    let (za, zb) = (
+        std::fs::metadata(&a).unwrap().len(),
+        std::fs::metadata(&b).unwrap().len(),
+    );
+    eprintln!("zstd {za} bytes, plain {zb} bytes");
+    assert!(za < zb);
+}

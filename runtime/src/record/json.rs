@@ -3,6 +3,7 @@
 //! NaN or infinity, so non-finite values are written as `null` (the reader maps `null` to NaN).
 
 /// Builds one flat JSON object at a time; keys are static, so they need no escaping.
+#[derive(Default)]
 pub(crate) struct JsonObject {
     buf: String,
     first: bool,
@@ -67,6 +68,11 @@ impl JsonObject {
     /// Closes the object and returns its bytes (valid until the next `begin`).
     pub(crate) fn end(&mut self) -> &[u8] {
         self.buf.push('}');
+        self.buf.as_bytes()
+    }
+
+    /// The bytes written so far.
+    pub(crate) fn bytes(&self) -> &[u8] {
         self.buf.as_bytes()
     }
 }

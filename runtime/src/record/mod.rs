@@ -19,7 +19,7 @@ mod summary;
 use std::path::PathBuf;
 
 pub use meta::{RecordedAgent, RecordedEdge, RecordedMeta};
-pub use recorder::{McapRecorder, RecordOptions};
+pub use recorder::{ExtraChannel, McapRecorder, RecordOptions};
 pub use summary::{AgentRecord, AgentTrack, EdgeRecord, EdgeTrack, Summary};
 
 /// What can go wrong while recording or reading a recording; each names the file.

@@ -32,7 +32,7 @@ pub struct RecordOptions {
     /// Close the chunk once sample time has advanced this far since its first message (s). In
     /// real time this bounds what a crash can lose to about this much wall time.
     pub chunk_span_s: f64,
-    /// zstd-compress chunks (JSON shrinks about tenfold).
+    /// zstd-compress chunks (about 2.7x smaller: round-trip floats carry up to 17 digits).
     pub compress: bool,
 }
 
@@ -45,6 +45,10 @@ impl Default for RecordOptions {
         }
     }
 }
+
+/// A channel added with [`McapRecorder::add_json_channel`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ExtraChannel(usize);
 
 /// Per-channel state: the MCAP channel id and the next sequence number.
 #[derive(Debug)]
@@ -66,6 +70,7 @@ pub struct McapRecorder {
     started: bool,
     agents: Vec<Channel>,
     edges: Vec<Channel>,
+    extra: Vec<Channel>,
     json: JsonObject,
     /// JSON bytes and first log time of the open chunk.
     chunk_bytes: usize,
@@ -127,6 +132,7 @@ impl McapRecorder {
             started: false,
             agents: Vec::new(),
             edges: Vec::new(),
+            extra: Vec::new(),
             json: JsonObject::with_capacity(4096),
             chunk_bytes: 0,
             chunk_start_ns: None,
@@ -241,6 +247,72 @@ impl McapRecorder {
         Ok(())
     }
 
+    /// Adds a channel of JSON messages beyond the run's own, e.g. timing statistics of an agent
+    /// process. Call after `start`; `json_schema` is the JSON Schema text of its messages.
+    pub fn add_json_channel(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        json_schema: &str,
+    ) -> Result<ExtraChannel, RecordError> {
+        let path = self.path.clone();
+        let writer = self
+            .writer
+            .as_mut()
+            .ok_or_else(|| RecordError::Finished { path: path.clone() })?;
+        let mcap_err = |source| RecordError::Write {
+            path: path.clone(),
+            source,
+        };
+        let schema = writer
+            .add_schema(schema_name, "jsonschema", json_schema.as_bytes())
+            .map_err(mcap_err)?;
+        let id = writer
+            .add_channel(schema, topic, "json", &BTreeMap::new())
+            .map_err(mcap_err)?;
+        self.extra.push(Channel {
+            id,
+            sequence: 0,
+            topic: topic.to_owned(),
+        });
+        Ok(ExtraChannel(self.extra.len() - 1))
+    }
+
+    /// Writes one JSON message (already serialised) to a channel from `add_json_channel`, at
+    /// sample time `t_s`. Errors are kept and reported by `finish`, like the samples' own.
+    pub fn write_json(&mut self, channel: ExtraChannel, t_s: f64, json: &[u8]) {
+        if self.error.is_some() || self.writer.is_none() {
+            return;
+        }
+        let Some(ch) = self.extra.get_mut(channel.0) else {
+            let count = self.extra.len();
+            self.fail(RecordError::UnknownChannel {
+                path: self.path.clone(),
+                kind: "extra channel",
+                index: channel.0,
+                count,
+            });
+            return;
+        };
+        let Some(log_time) = Self::log_time(t_s) else {
+            let topic = ch.topic.clone();
+            self.fail(RecordError::BadTime {
+                path: self.path.clone(),
+                topic,
+                t_s,
+            });
+            return;
+        };
+        let header = MessageHeader {
+            channel_id: ch.id,
+            sequence: ch.sequence,
+            log_time,
+            publish_time: log_time,
+        };
+        ch.sequence = ch.sequence.wrapping_add(1);
+        self.write_message(&header, json);
+    }
+
     /// Closes the open chunk and hands it to the OS. The chunk policy calls this by itself; a
     /// recorder process may also call it on a wall-clock timer.
     pub fn flush(&mut self) -> Result<(), RecordError> {
@@ -332,20 +404,28 @@ impl McapRecorder {
             publish_time: log_time,
         };
         channel.sequence = channel.sequence.wrapping_add(1);
-        let data = self.json.end();
+        self.json.end();
+        // The buffer is taken out and put back (no allocation) so writing can borrow self.
+        let json = std::mem::take(&mut self.json);
+        self.write_message(&header, json.bytes());
+        self.json = json;
+    }
+
+    /// Writes one message and applies the chunk policy.
+    fn write_message(&mut self, header: &MessageHeader, data: &[u8]) {
         let Some(writer) = self.writer.as_mut() else {
             return;
         };
-        if let Err(source) = writer.write_to_known_channel(&header, data) {
+        if let Err(source) = writer.write_to_known_channel(header, data) {
             let path = self.path.clone();
             self.fail(RecordError::Write { path, source });
             return;
         }
         self.messages += 1;
         self.chunk_bytes += data.len() + MESSAGE_RECORD_OVERHEAD;
-        let first = *self.chunk_start_ns.get_or_insert(log_time);
+        let first = *self.chunk_start_ns.get_or_insert(header.log_time);
         if self.chunk_bytes >= self.options.chunk_bytes
-            || log_time.saturating_sub(first) >= self.chunk_span_ns
+            || header.log_time.saturating_sub(first) >= self.chunk_span_ns
         {
             if let Err(e) = self.flush() {
                 self.fail(e);
