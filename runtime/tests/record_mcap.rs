@@ -19,6 +19,10 @@ fn every_sample_round_trips_bit_for_bit() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.mcap");
     record(&path, RecordOptions::default());
+    // COOP_MCAP_KEEP=FILE keeps a copy, to open in Foxglove or check with another reader.
+    if let Some(keep) = std::env::var_os("COOP_MCAP_KEEP") {
+        std::fs::copy(&path, keep).unwrap();
+    }
 
     let s = Summary::open(&path).unwrap();
     assert!(s.complete, "finish() must leave a complete file");

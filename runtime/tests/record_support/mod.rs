@@ -225,7 +225,7 @@ pub fn edge_state(k: usize, step: u64) -> EdgeState {
         wave_b: vec![b.r[0] * 0.7, -b.r[1] * 0.7],
         power_a_w: d[0] * 0.3,
         power_b_w: -d[1] * 0.3,
-        ledger_j: 0.4 * (1.0 - (-t).exp()) * (-t / 3.0).exp(),
+        ledger_j: (0.4 + 0.3 * k as f64) * (1.0 - (-t).exp()) * (-t / (3.0 - k as f64)).exp(),
         error_m: d.iter().map(|v| v * v).sum::<f64>().sqrt(),
     }
 }
