@@ -5,5 +5,7 @@
 
 pub mod commands;
 pub mod observe;
+pub mod plot;
+pub mod record;
 pub mod scenario;
 pub mod sim;
