@@ -2,7 +2,10 @@
 //! run (a 3x3 matrix-vector product chain) so figures can be read as ratios on a noisy machine.
 
 use coop_agents::laws::r_pbc::NullSpace;
-use coop_agents::laws::{ConstantInertia, GravityCompensation, IdaPbc, NoSubtask, RPbc, SingularityGuard, Theorem6Form, UavJ2, UavSolution};
+use coop_agents::laws::{
+    ConstantInertia, GravityCompensation, IdaPbc, NoSubtask, RPbc, SingularityGuard, Theorem6Form,
+    UavJ2, UavSolution,
+};
 use coop_agents::models::planar_arm::Link;
 use coop_agents::models::{PlanarArm, PointMass, Uav, UavCoordinates};
 use coop_agents::plant::{rk4, PlantState};
@@ -11,8 +14,19 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
-    let arm = PlanarArm::<3>::uniform(Link { length: 0.5, mass: 2.0, inertia: 0.05 }, [0.0, 0.0], 9.81);
-    let (q, q_dot) = (Vector::<3>::new(2.02, -0.59, -1.46), Vector::<3>::new(0.1, -0.2, 0.3));
+    let arm = PlanarArm::<3>::uniform(
+        Link {
+            length: 0.5,
+            mass: 2.0,
+            inertia: 0.05,
+        },
+        [0.0, 0.0],
+        9.81,
+    );
+    let (q, q_dot) = (
+        Vector::<3>::new(2.02, -0.59, -1.46),
+        Vector::<3>::new(0.1, -0.2, 0.3),
+    );
     let coop = Vector::<2>::new(0.3, -0.4);
     let mut g = c.benchmark_group("control_step");
     let m = Matrix::<3, 3>::new(1.0, 0.2, 0.1, 0.2, 2.0, 0.3, 0.1, 0.3, 3.0);
@@ -25,21 +39,97 @@ fn bench(c: &mut Criterion) {
             v
         })
     });
-    let rpbc = RPbc { lambda: 1.0, gamma: 3.0, inertia: ConstantInertia::identity(), null_space: Some(NullSpace { xi: 1.0, subtask: NoSubtask }), guard: SingularityGuard::default(), form: Theorem6Form::Corrected };
-    g.bench_function("r-pbc-thm4/planar-arm-3", |b| b.iter(|| rpbc.torque(&rpbc.prepare(&arm, black_box(&q), black_box(&q_dot)), &coop, 0.0)));
-    let rpbc3 = RPbc { null_space: None::<NullSpace<NoSubtask>>, ..rpbc };
-    g.bench_function("r-pbc-thm3/planar-arm-3", |b| b.iter(|| rpbc3.torque(&rpbc3.prepare(&arm, black_box(&q), black_box(&q_dot)), &coop, 0.0)));
-    let ida = IdaPbc::new(GravityCompensation::<3> { damping: Vector::repeat(5.0) });
-    g.bench_function("ida-pbc/planar-arm-3", |b| b.iter(|| ida.torque(&arm, &ida.prepare(&arm, black_box(&q), black_box(&q_dot)), &coop)));
-    let uav = Uav { epsilon: 0.1, gravity: 9.81, coordinates: UavCoordinates::Assumption1 { k1: 2.0, k2: 6.67, k3: 1.02 } };
-    let uav_law = IdaPbc::new(UavSolution { k1: 2.0, k2: 6.67, k3: 1.02, epsilon: 0.1, gravity: 9.81, damping: Vector::repeat(1.25), j2: UavJ2::Corrected });
+    let rpbc = RPbc {
+        lambda: 1.0,
+        gamma: 3.0,
+        inertia: ConstantInertia::identity(),
+        null_space: Some(NullSpace {
+            xi: 1.0,
+            subtask: NoSubtask,
+        }),
+        guard: SingularityGuard::default(),
+        form: Theorem6Form::Corrected,
+    };
+    g.bench_function("r-pbc-thm4/planar-arm-3", |b| {
+        b.iter(|| {
+            rpbc.torque(
+                &rpbc.prepare(&arm, black_box(&q), black_box(&q_dot)),
+                &coop,
+                0.0,
+            )
+        })
+    });
+    let rpbc3 = RPbc {
+        null_space: None::<NullSpace<NoSubtask>>,
+        ..rpbc
+    };
+    g.bench_function("r-pbc-thm3/planar-arm-3", |b| {
+        b.iter(|| {
+            rpbc3.torque(
+                &rpbc3.prepare(&arm, black_box(&q), black_box(&q_dot)),
+                &coop,
+                0.0,
+            )
+        })
+    });
+    let ida = IdaPbc::new(GravityCompensation::<3> {
+        damping: Vector::repeat(5.0),
+    });
+    g.bench_function("ida-pbc/planar-arm-3", |b| {
+        b.iter(|| {
+            ida.torque(
+                &arm,
+                &ida.prepare(&arm, black_box(&q), black_box(&q_dot)),
+                &coop,
+            )
+        })
+    });
+    let uav = Uav {
+        epsilon: 0.1,
+        gravity: 9.81,
+        coordinates: UavCoordinates::Assumption1 {
+            k1: 2.0,
+            k2: 6.67,
+            k3: 1.02,
+        },
+    };
+    let uav_law = IdaPbc::new(UavSolution {
+        k1: 2.0,
+        k2: 6.67,
+        k3: 1.02,
+        epsilon: 0.1,
+        gravity: 9.81,
+        damping: Vector::repeat(1.25),
+        j2: UavJ2::Corrected,
+    });
     let qu = Vector::<3>::new(0.8, 1.5, 0.15);
-    g.bench_function("ida-pbc/uav", |b| b.iter(|| uav_law.torque(&uav, &uav_law.prepare(&uav, black_box(&qu), black_box(&q_dot)), &coop)));
+    g.bench_function("ida-pbc/uav", |b| {
+        b.iter(|| {
+            uav_law.torque(
+                &uav,
+                &uav_law.prepare(&uav, black_box(&qu), black_box(&q_dot)),
+                &coop,
+            )
+        })
+    });
     let point = PointMass::<2> { mass: 1.0 };
-    let rp = RPbc { null_space: None::<NullSpace<NoSubtask>>, ..rpbc };
-    g.bench_function("r-pbc-thm3/point-mass", |b| b.iter(|| rp.torque(&rp.prepare(&point, black_box(&coop), black_box(&coop)), &coop, 0.0)));
+    let rp = RPbc {
+        null_space: None::<NullSpace<NoSubtask>>,
+        ..rpbc
+    };
+    g.bench_function("r-pbc-thm3/point-mass", |b| {
+        b.iter(|| {
+            rp.torque(
+                &rp.prepare(&point, black_box(&coop), black_box(&coop)),
+                &coop,
+                0.0,
+            )
+        })
+    });
     let x = PlantState::from_velocity(&arm, q, q_dot);
-    g.bench_function("plant-rk4x2/planar-arm-3", |b| b.iter(|| rk4(&arm, black_box(&x), &q, 1e-3, 2)));
+    g.bench_function("plant-rk4x2/planar-arm-3", |b| {
+        b.iter(|| rk4(&arm, black_box(&x), &q, 1e-3, 2))
+    });
     g.finish();
 }
 

@@ -11,9 +11,13 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("sim_throughput");
     g.sample_size(10);
     for name in ["paper-s1-ida-two-arms", "paper-s2-rpbc-two-arms"] {
-        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenarios").join(format!("{name}.toml"));
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../scenarios")
+            .join(format!("{name}.toml"));
         let s = scenario::load(&path).expect("scenario");
-        g.bench_function(format!("{name}/10s"), |b| b.iter(|| sim::run(&s, &SimOptions::default(), &mut []).expect("run")));
+        g.bench_function(format!("{name}/10s"), |b| {
+            b.iter(|| sim::run(&s, &SimOptions::default(), &mut []).expect("run"))
+        });
     }
     g.finish();
 }

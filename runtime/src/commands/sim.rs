@@ -2,6 +2,8 @@
 
 use super::Failure;
 use crate::observe::RunObserver;
+use crate::plot::PlotRecorder;
+use crate::record::McapRecorder;
 use crate::scenario;
 use crate::sim::{self, SimOptions};
 use anyhow::Context;
@@ -14,6 +16,12 @@ pub struct SimArgs {
     /// Write the run summary as JSON.
     #[arg(long)]
     pub summary: Option<PathBuf>,
+    /// Record every control step of every agent and edge into an MCAP file (Foxglove opens it).
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    /// Write PNG figures like the paper's Figures 4 and 5 into this directory.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
     /// Override the scenario's duration (s).
     #[arg(long)]
     pub duration: Option<f64>,
@@ -31,7 +39,27 @@ pub fn run(args: &SimArgs) -> Result<(), Failure> {
             )));
         }
     }
+    let duration = args.duration.unwrap_or(scenario.duration_s);
+    let mut recorder = match &args.record {
+        Some(path) => Some(
+            McapRecorder::create(path).with_context(|| format!("creating {}", path.display()))?,
+        ),
+        None => None,
+    };
+    let mut plotter = match &args.plot {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+            Some(PlotRecorder::new(dir, duration))
+        }
+        None => None,
+    };
     let mut observers: Vec<&mut dyn RunObserver> = Vec::new();
+    if let Some(r) = recorder.as_mut() {
+        observers.push(r);
+    }
+    if let Some(p) = plotter.as_mut() {
+        observers.push(p);
+    }
     let options = SimOptions {
         duration_s: args.duration,
         progress: !args.quiet,
@@ -45,6 +73,12 @@ pub fn run(args: &SimArgs) -> Result<(), Failure> {
     }
     if !args.quiet {
         print!("{}", summary.table());
+        if let Some(path) = &args.record {
+            println!("recorded {}", path.display());
+        }
+        if let Some(dir) = &args.plot {
+            println!("figures in {}", dir.display());
+        }
     }
     Ok(())
 }
