@@ -8,5 +8,6 @@
 //! `M` (inputs) and `L` (cooperative coordinates).
 
 pub mod model;
+pub mod models;
 pub mod potentials;
 pub use model::{Matrix, MechanicalModel, Vector};

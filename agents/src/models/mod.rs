@@ -1,0 +1,3 @@
+//! Concrete mechanical models of agents.
+
+pub mod panda;
