@@ -1,1 +1,81 @@
-fn main() {}
+//! Cost of the Panda model terms one r-PBC step needs (goal: the whole step under 3 us).
+//!
+//! Run: `cargo bench -p coop-agents --bench panda -- --warm-up-time 1 --measurement-time 3`.
+//! `baseline/matvec_7x7` (one 7x7 matrix-vector product) is measured in the same run so the
+//! figures can be read as ratios on any machine.
+
+use std::hint::black_box;
+use std::path::PathBuf;
+
+use coop_agents::models::panda::PandaModel;
+use coop_agents::{Matrix, MechanicalModel, Vector};
+use criterion::{criterion_group, criterion_main, Criterion};
+
+fn model() -> PandaModel {
+    let shared = match std::env::var_os("COOP_SHARED") {
+        Some(dir) => PathBuf::from(dir),
+        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared"),
+    };
+    PandaModel::from_urdf_file(shared.join("data/panda/panda.urdf")).expect("panda.urdf loads")
+}
+
+fn state() -> (Vector<7>, Vector<7>) {
+    (
+        Vector::<7>::from_column_slice(&[0.1, -0.4, 0.2, -2.0, 0.3, 1.6, 0.7]),
+        Vector::<7>::from_column_slice(&[0.3, -0.2, 0.5, 0.4, -0.6, 0.2, 0.9]),
+    )
+}
+
+fn bench(c: &mut Criterion) {
+    let model = model();
+    let (q, v) = state();
+
+    let a = Matrix::<7, 7>::from_fn(|i, j| (i * 7 + j) as f64 * 0.01 + 1.0);
+    c.bench_function("baseline/matvec_7x7", |b| {
+        b.iter(|| black_box(&a) * black_box(&v))
+    });
+
+    // M, dM/dt, C q_dot, g, 6x7 J and dJ/dt from one kinematic pass.
+    c.bench_function("panda/dynamics_bundle", |b| {
+        b.iter(|| model.dynamics(black_box(&q), black_box(&v)))
+    });
+
+    // The same terms through the MechanicalModel trait, one call each (each redoes the FK).
+    c.bench_function("panda/trait_calls", |b| {
+        b.iter(|| {
+            let (q, v) = (black_box(&q), black_box(&v));
+            (
+                model.mass_matrix(q),
+                model.mass_matrix_dot(q, v),
+                model.hamiltonian_gradient(q, v),
+                model.jacobian(q),
+                model.jacobian_dot(q, v),
+                model.end_effector(q),
+            )
+        })
+    });
+
+    // Theorem 3 torque (eq. 32, algorithms.md 5.1) written inline on top of the bundle, as an
+    // estimate of a whole r-PBC step for the Panda (the real law lives elsewhere in the crate).
+    let (lambda, gamma) = (1.0, 7.0);
+    let tau_c = Vector::<2>::new(0.3, -0.1);
+    c.bench_function("panda/thm3_step_estimate", |b| {
+        b.iter(|| {
+            let (q, v) = (black_box(&q), black_box(&v));
+            let d = model.dynamics(q, v);
+            let j = d.flange_jacobian.fixed_rows::<2>(0).into_owned();
+            let j_dot = d.flange_jacobian_dot.fixed_rows::<2>(0).into_owned();
+            // J M^-1 M_dot as (M^-1 J^T)^T M_dot: two solves instead of seven.
+            let chol = d.mass.cholesky().expect("M > 0");
+            let j_minv = chol.solve(&j.transpose()).transpose();
+            let k_z = j * (lambda + gamma) - j_minv * d.mass_dot + j_dot;
+            let jjt = (j * j.transpose()).try_inverse().expect("J full rank");
+            let j_pinv = j.transpose() * jjt;
+            let dh_dq = d.gravity + d.coriolis - d.mass_dot * v;
+            dh_dq + d.mass * (j_pinv * (black_box(tau_c) - k_z * v))
+        })
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -37,14 +37,14 @@ impl FlangeHeightPotential {
 
     /// `dV_p/dq = k (z_f - z_ref) J_z^T` (N m).
     pub fn gradient(&self, model: &PandaModel, q: &SVector<f64, 7>) -> SVector<f64, 7> {
-        let kin = recursive::kinematics(model.chain(), q);
+        let kin = recursive::kinematics(model.prepared(), q);
         let j = recursive::flange_jacobian(&kin);
         j.row(2).transpose() * (self.k * (kin.flange_pos.z - self.z_ref))
     }
 
     /// `d^2V_p/dq^2 = k (J_z^T J_z + (z_f - z_ref) d^2 z_f/dq^2)` (N m/rad).
     pub fn hessian(&self, model: &PandaModel, q: &SVector<f64, 7>) -> SMatrix<f64, 7, 7> {
-        let kin = recursive::kinematics(model.chain(), q);
+        let kin = recursive::kinematics(model.prepared(), q);
         let jz = recursive::flange_jacobian(&kin).row(2).transpose();
         let hz = recursive::flange_height_hessian(&kin);
         (jz * jz.transpose() + hz * (kin.flange_pos.z - self.z_ref)) * self.k

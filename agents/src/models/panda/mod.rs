@@ -12,7 +12,10 @@
 //! * **Cooperative coordinates** (Section 7): `z = (x_f, y_f)`, the flange position in the base
 //!   x-y plane; `J` is the first two rows of the positional flange Jacobian (eq. 2).
 //! * **Dynamics**: `M(q) q_ddot + C(q, q_dot) q_dot + g(q) = tau` (eq. 1 with `F = I_7`), by CRBA
-//!   and RNEA on fixed-size types. `dM/dt` and `dJ/dt` are analytic (see [`recursive`]).
+//!   and RNEA on fixed-size types, in base-frame spatial coordinates. `dM/dt` and `dJ/dt` are
+//!   analytic: every vector fixed on a link moving with spatial velocity `V` changes as `V x (.)`,
+//!   so no step size and no truncation error (algorithms.md 5.5 names this alternative to
+//!   central differences); tests check both against central differences.
 //!   Friction (hardware.md B.3) is not part of the model: the robot compensates it.
 //!
 //! No method allocates; only the constructors (URDF parsing) do.
@@ -22,7 +25,7 @@ mod error;
 mod gaz;
 mod height_potential;
 pub mod limits;
-pub mod recursive;
+mod recursive;
 mod spatial;
 mod urdf;
 
@@ -84,6 +87,7 @@ pub struct PandaDynamics {
 #[derive(Debug, Clone, PartialEq)]
 pub struct PandaModel {
     chain: PandaChain,
+    prepared: recursive::PreparedChain,
     parameters: PandaParameters,
 }
 
@@ -99,26 +103,36 @@ impl PandaModel {
         path: impl AsRef<Path>,
         frames: &UrdfFrames,
     ) -> Result<Self, PandaModelError> {
-        Ok(PandaModel {
-            chain: urdf::chain_from_urdf_file(path.as_ref(), frames)?,
-            parameters: PandaParameters::Urdf,
-        })
+        Ok(Self::new(
+            urdf::chain_from_urdf_file(path.as_ref(), frames)?,
+            PandaParameters::Urdf,
+        ))
     }
 
     /// Parses URDF text (`source_name` appears in errors).
     pub fn from_urdf_str(xml: &str, source_name: &str) -> Result<Self, PandaModelError> {
-        Ok(PandaModel {
-            chain: urdf::chain_from_urdf_str(xml, source_name, &UrdfFrames::default())?,
-            parameters: PandaParameters::Urdf,
-        })
+        Ok(Self::new(
+            urdf::chain_from_urdf_str(xml, source_name, &UrdfFrames::default())?,
+            PandaParameters::Urdf,
+        ))
     }
 
     /// The bare arm with Gaz et al.'s identified parameters (no hand; end effector = flange).
     pub fn gaz_identified() -> Self {
+        Self::new(gaz::gaz_chain(), PandaParameters::GazIdentified)
+    }
+
+    fn new(chain: PandaChain, parameters: PandaParameters) -> Self {
         PandaModel {
-            chain: gaz::gaz_chain(),
-            parameters: PandaParameters::GazIdentified,
+            prepared: recursive::PreparedChain::new(&chain),
+            chain,
+            parameters,
         }
+    }
+
+    /// The chain laid out for the per-step passes.
+    pub(crate) fn prepared(&self) -> &recursive::PreparedChain {
+        &self.prepared
     }
 
     /// Which parameter set this model uses.
@@ -133,34 +147,34 @@ impl PandaModel {
 
     /// Flange pose in the base frame.
     pub fn flange_pose(&self, q: &Vector<7>) -> Isometry3<f64> {
-        let kin = recursive::kinematics(&self.chain, q);
+        let kin = recursive::kinematics(&self.prepared, q);
         frame_pose(&kin, &self.chain.flange)
     }
 
     /// End-effector pose in the base frame (`panda_hand_tcp`, or the flange if there is none).
     pub fn end_effector_pose(&self, q: &Vector<7>) -> Isometry3<f64> {
-        let kin = recursive::kinematics(&self.chain, q);
+        let kin = recursive::kinematics(&self.prepared, q);
         frame_pose(&kin, &self.chain.end_effector)
     }
 
     /// Flange origin in the base frame (m).
     pub fn flange_position(&self, q: &Vector<7>) -> Vector3<f64> {
-        recursive::kinematics(&self.chain, q).flange_pos
+        recursive::kinematics(&self.prepared, q).flange_pos
     }
 
     /// Origins of the joint frames 1..7 in the base frame (m).
     pub fn joint_origins(&self, q: &Vector<7>) -> [Vector3<f64>; 7] {
-        recursive::kinematics(&self.chain, q).pos
+        recursive::kinematics(&self.prepared, q).pos
     }
 
     /// 6x7 geometric flange Jacobian, rows `(v; w)` in base axes at the flange origin.
     pub fn flange_jacobian(&self, q: &Vector<7>) -> Matrix<6, 7> {
-        recursive::flange_jacobian(&recursive::kinematics(&self.chain, q))
+        recursive::flange_jacobian(&recursive::kinematics(&self.prepared, q))
     }
 
     /// `dJ/dt` of [`Self::flange_jacobian`] along `q_dot` (analytic).
     pub fn flange_jacobian_dot(&self, q: &Vector<7>, q_dot: &Vector<7>) -> Matrix<6, 7> {
-        let kin = recursive::kinematics(&self.chain, q);
+        let kin = recursive::kinematics(&self.prepared, q);
         recursive::flange_jacobian_dot(&kin, &recursive::velocities(&kin, q_dot))
     }
 
@@ -178,36 +192,47 @@ impl PandaModel {
 
     /// Coriolis and centrifugal torques `C(q, q_dot) q_dot` (N m), by RNEA.
     pub fn coriolis(&self, q: &Vector<7>, q_dot: &Vector<7>) -> Vector<7> {
-        let kin = recursive::kinematics(&self.chain, q);
+        let kin = recursive::kinematics(&self.prepared, q);
         let vel = recursive::velocities(&kin, q_dot);
-        let links = recursive::link_inertias(&self.chain, &kin);
+        let links = recursive::link_inertias(&self.prepared, &kin);
         recursive::coriolis(&kin, &vel, &links, q_dot)
     }
 
     /// Gravity torques `g(q) = dV/dq` (N m).
     pub fn gravity(&self, q: &Vector<7>) -> Vector<7> {
-        let kin = recursive::kinematics(&self.chain, q);
-        let comp = recursive::composite(&recursive::link_inertias(&self.chain, &kin));
+        let kin = recursive::kinematics(&self.prepared, q);
+        let comp = recursive::composite(&recursive::link_inertias(&self.prepared, &kin));
         recursive::gravity(&kin, &comp)
     }
 
     /// `M`, `dM/dt`, `C q_dot`, `g`, the flange Jacobian and its derivative from one pass.
     pub fn dynamics(&self, q: &Vector<7>, q_dot: &Vector<7>) -> PandaDynamics {
-        let kin = recursive::kinematics(&self.chain, q);
+        let kin = recursive::kinematics(&self.prepared, q);
         let vel = recursive::velocities(&kin, q_dot);
-        let links = recursive::link_inertias(&self.chain, &kin);
+        let (links, rates) = recursive::link_inertias_and_rates(&self.prepared, &kin, &vel);
         let comp = recursive::composite(&links);
-        let rates =
-            recursive::composite_rates(&recursive::link_inertia_rates(&self.chain, &kin, &vel));
+        let comp_rates = recursive::composite_rates(&rates);
+        let (mass, mass_dot) = recursive::mass_matrix_and_dot(&kin, &vel, &comp, &comp_rates);
         PandaDynamics {
-            mass: recursive::mass_matrix(&kin, &comp),
-            mass_dot: recursive::mass_matrix_dot(&kin, &vel, &comp, &rates),
+            mass,
+            mass_dot,
             coriolis: recursive::coriolis(&kin, &vel, &links, q_dot),
             gravity: recursive::gravity(&kin, &comp),
             flange_jacobian: recursive::flange_jacobian(&kin),
             flange_jacobian_dot: recursive::flange_jacobian_dot(&kin, &vel),
             flange_position: kin.flange_pos,
         }
+    }
+
+    /// `(C q_dot, dM/dt)` for the kinetic gradient and `dM/dt` alone.
+    fn coriolis_and_mass_dot(&self, q: &Vector<7>, q_dot: &Vector<7>) -> (Vector<7>, Matrix<7, 7>) {
+        let kin = recursive::kinematics(&self.prepared, q);
+        let vel = recursive::velocities(&kin, q_dot);
+        let (links, rates) = recursive::link_inertias_and_rates(&self.prepared, &kin, &vel);
+        let comp = recursive::composite(&links);
+        let comp_rates = recursive::composite_rates(&rates);
+        let (_, mass_dot) = recursive::mass_matrix_and_dot(&kin, &vel, &comp, &comp_rates);
+        (recursive::coriolis(&kin, &vel, &links, q_dot), mass_dot)
     }
 }
 
@@ -227,38 +252,40 @@ impl MechanicalModel<7, 7, 2> for PandaModel {
     }
 
     fn mass_matrix(&self, q: &Vector<7>) -> Matrix<7, 7> {
-        let kin = recursive::kinematics(&self.chain, q);
-        let comp = recursive::composite(&recursive::link_inertias(&self.chain, &kin));
+        let kin = recursive::kinematics(&self.prepared, q);
+        let comp = recursive::composite(&recursive::link_inertias(&self.prepared, &kin));
         recursive::mass_matrix(&kin, &comp)
     }
 
     fn mass_matrix_dot(&self, q: &Vector<7>, q_dot: &Vector<7>) -> Matrix<7, 7> {
-        let kin = recursive::kinematics(&self.chain, q);
-        let vel = recursive::velocities(&kin, q_dot);
-        let comp = recursive::composite(&recursive::link_inertias(&self.chain, &kin));
-        let rates =
-            recursive::composite_rates(&recursive::link_inertia_rates(&self.chain, &kin, &vel));
-        recursive::mass_matrix_dot(&kin, &vel, &comp, &rates)
+        self.coriolis_and_mass_dot(q, q_dot).1
     }
 
     /// `-1/2 [q_dot^T dM/dq_k q_dot]_k = C q_dot - M_dot q_dot` (algorithms.md 5, from
     /// `C q_dot = M_dot q_dot - 1/2 d/dq (q_dot^T M q_dot)`).
     fn kinetic_gradient(&self, q: &Vector<7>, q_dot: &Vector<7>) -> Vector<7> {
-        let kin = recursive::kinematics(&self.chain, q);
+        let (c, m_dot) = self.coriolis_and_mass_dot(q, q_dot);
+        c - m_dot * q_dot
+    }
+
+    /// `dH/dq = g + C q_dot - M_dot q_dot` (eq. 1c, algorithms.md 5) from one pass instead of
+    /// the default's two.
+    fn hamiltonian_gradient(&self, q: &Vector<7>, q_dot: &Vector<7>) -> Vector<7> {
+        let kin = recursive::kinematics(&self.prepared, q);
         let vel = recursive::velocities(&kin, q_dot);
-        let links = recursive::link_inertias(&self.chain, &kin);
+        let (links, rates) = recursive::link_inertias_and_rates(&self.prepared, &kin, &vel);
         let comp = recursive::composite(&links);
-        let rates =
-            recursive::composite_rates(&recursive::link_inertia_rates(&self.chain, &kin, &vel));
-        recursive::coriolis(&kin, &vel, &links, q_dot)
-            - recursive::mass_matrix_dot(&kin, &vel, &comp, &rates) * q_dot
+        let comp_rates = recursive::composite_rates(&rates);
+        let (_, mass_dot) = recursive::mass_matrix_and_dot(&kin, &vel, &comp, &comp_rates);
+        recursive::gravity(&kin, &comp) + recursive::coriolis(&kin, &vel, &links, q_dot)
+            - mass_dot * q_dot
     }
 
     /// Gravitational potential `V(q)` (J), zero for all mass at base height.
     fn potential(&self, q: &Vector<7>) -> f64 {
-        let kin = recursive::kinematics(&self.chain, q);
+        let kin = recursive::kinematics(&self.prepared, q);
         recursive::potential(&recursive::composite(&recursive::link_inertias(
-            &self.chain,
+            &self.prepared,
             &kin,
         )))
     }
@@ -290,7 +317,7 @@ impl MechanicalModel<7, 7, 2> for PandaModel {
 
     /// Base, the seven joint origins and the flange, projected on the base x-y plane.
     fn outline(&self, q: &Vector<7>, out: &mut [[f64; 2]]) -> usize {
-        let kin = recursive::kinematics(&self.chain, q);
+        let kin = recursive::kinematics(&self.prepared, q);
         let mut points = [[0.0; 2]; 9];
         for (i, p) in kin.pos.iter().enumerate() {
             points[i + 1] = [p.x, p.y];

@@ -43,13 +43,65 @@ pub struct Velocities {
     pub s_dot: [Motion; N],
 }
 
-/// Rotation by `angle` about the unit `axis` (Rodrigues).
+/// The chain's constant data laid out for the per-step passes: origin rotations as matrices
+/// (not quaternions) and a flag for z axes, whose rotation is two column updates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PreparedChain {
+    origin_rot: [Matrix3<f64>; N],
+    origin_pos: [Vector3<f64>; N],
+    axis: [Vector3<f64>; N],
+    axis_is_z: [bool; N],
+    mass: [f64; N],
+    com: [Vector3<f64>; N],
+    inertia_com: [Matrix3<f64>; N],
+    flange_pos: Vector3<f64>,
+}
+
+impl PreparedChain {
+    /// Lays out `chain` (set-up only).
+    pub fn new(chain: &PandaChain) -> Self {
+        let mut p = PreparedChain {
+            origin_rot: [Matrix3::identity(); N],
+            origin_pos: [Vector3::zeros(); N],
+            axis: [Vector3::z(); N],
+            axis_is_z: [true; N],
+            mass: [0.0; N],
+            com: [Vector3::zeros(); N],
+            inertia_com: [Matrix3::zeros(); N],
+            flange_pos: chain.flange.translation.vector,
+        };
+        for (i, joint) in chain.joints.iter().enumerate() {
+            p.origin_rot[i] = joint.origin.rotation.to_rotation_matrix().into_inner();
+            p.origin_pos[i] = joint.origin.translation.vector;
+            p.axis[i] = joint.axis.into_inner();
+            p.axis_is_z[i] = p.axis[i] == Vector3::z();
+            p.mass[i] = joint.body.mass;
+            p.com[i] = joint.body.com;
+            p.inertia_com[i] = joint.body.inertia_com;
+        }
+        p
+    }
+}
+
+/// `r_joint * Rot(axis, angle)` (Rodrigues; two column updates for the z axis).
 #[inline]
-fn axis_angle(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
+fn rotate_about(
+    r_joint: &Matrix3<f64>,
+    axis: &Vector3<f64>,
+    is_z: bool,
+    angle: f64,
+) -> Matrix3<f64> {
     let (s, c) = angle.sin_cos();
+    if is_z {
+        let (x, y) = (r_joint.column(0), r_joint.column(1));
+        let mut out = *r_joint;
+        out.set_column(0, &(x * c + y * s));
+        out.set_column(1, &(y * c - x * s));
+        return out;
+    }
     let (x, y, z) = (axis.x, axis.y, axis.z);
     let t = 1.0 - c;
-    Matrix3::new(
+    let rot = Matrix3::new(
         c + t * x * x,
         t * x * y - s * z,
         t * x * z + s * y,
@@ -59,11 +111,12 @@ fn axis_angle(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
         t * x * z - s * y,
         t * y * z + s * x,
         c + t * z * z,
-    )
+    );
+    r_joint * rot
 }
 
 /// Forward kinematics of all links and the flange.
-pub fn kinematics(chain: &PandaChain, q: &SVector<f64, N>) -> Kinematics {
+pub fn kinematics(chain: &PreparedChain, q: &SVector<f64, N>) -> Kinematics {
     let mut rot = [Matrix3::identity(); N];
     let mut pos = [Vector3::zeros(); N];
     let mut axis = [Vector3::zeros(); N];
@@ -71,11 +124,10 @@ pub fn kinematics(chain: &PandaChain, q: &SVector<f64, N>) -> Kinematics {
     let mut r = Matrix3::identity();
     let mut p = Vector3::zeros();
     for i in 0..N {
-        let joint = &chain.joints[i];
-        p += r * joint.origin.translation.vector;
-        let r_joint = r * joint.origin.rotation.to_rotation_matrix().into_inner();
-        let a = r_joint * joint.axis.into_inner();
-        r = r_joint * axis_angle(&joint.axis, q[i]);
+        p += r * chain.origin_pos[i];
+        let r_joint = r * chain.origin_rot[i];
+        let a = r_joint * chain.axis[i];
+        r = rotate_about(&r_joint, &chain.axis[i], chain.axis_is_z[i], q[i]);
         rot[i] = r;
         pos[i] = p;
         axis[i] = a;
@@ -84,7 +136,7 @@ pub fn kinematics(chain: &PandaChain, q: &SVector<f64, N>) -> Kinematics {
             v: p.cross(&a),
         };
     }
-    let flange_pos = p + r * chain.flange.translation.vector;
+    let flange_pos = p + r * chain.flange_pos;
     Kinematics {
         rot,
         pos,
@@ -108,49 +160,74 @@ pub fn velocities(kin: &Kinematics, q_dot: &SVector<f64, N>) -> Velocities {
     Velocities { v, s_dot }
 }
 
+/// World-frame CoM `c` and rotational inertia about it, `R Ic R^T`, of link i.
+#[inline]
+fn link_com_inertia(
+    chain: &PreparedChain,
+    kin: &Kinematics,
+    i: usize,
+) -> (Vector3<f64>, Matrix3<f64>) {
+    let r = &kin.rot[i];
+    (
+        kin.pos[i] + r * chain.com[i],
+        r * chain.inertia_com[i] * r.transpose(),
+    )
+}
+
+#[inline]
+fn spatial_inertia(m: f64, c: &Vector3<f64>, ic: &Matrix3<f64>) -> SpatialInertia {
+    SpatialInertia {
+        m,
+        h: c * m,
+        io: ic + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * m,
+    }
+}
+
+/// d/dt of [`spatial_inertia`] for a body moving with spatial velocity `vel`:
+/// `d/dt (R Ic R^T) = [w]x Ic_w - Ic_w [w]x` and `d/dt m (|c|^2 1 - c c^T)`.
+#[inline]
+fn spatial_inertia_rate(
+    m: f64,
+    c: &Vector3<f64>,
+    ic: &Matrix3<f64>,
+    vel: &Motion,
+) -> SpatialInertiaRate {
+    let w = vel.w;
+    let c_dot = vel.v + w.cross(c);
+    let wx = w.cross_matrix();
+    let ic_dot = wx * ic - ic * wx;
+    let shift_dot =
+        Matrix3::identity() * (2.0 * c.dot(&c_dot)) - c_dot * c.transpose() - c * c_dot.transpose();
+    SpatialInertiaRate {
+        h_dot: c_dot * m,
+        io_dot: ic_dot + shift_dot * m,
+    }
+}
+
 /// Inertia of each link about the base origin.
-pub fn link_inertias(chain: &PandaChain, kin: &Kinematics) -> [SpatialInertia; N] {
+pub fn link_inertias(chain: &PreparedChain, kin: &Kinematics) -> [SpatialInertia; N] {
     let mut out = [SpatialInertia::ZERO; N];
     for (i, link) in out.iter_mut().enumerate() {
-        let body = &chain.joints[i].body;
-        let r = &kin.rot[i];
-        let c = kin.pos[i] + r * body.com;
-        let ic = r * body.inertia_com * r.transpose();
-        *link = SpatialInertia {
-            m: body.mass,
-            h: c * body.mass,
-            io: ic + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * body.mass,
-        };
+        let (c, ic) = link_com_inertia(chain, kin, i);
+        *link = spatial_inertia(chain.mass[i], &c, &ic);
     }
     out
 }
 
-/// Rate of change of each link inertia as the links move with `vel`.
-pub fn link_inertia_rates(
-    chain: &PandaChain,
+/// Link inertias and their rates of change as the links move with `vel`, sharing the work.
+pub fn link_inertias_and_rates(
+    chain: &PreparedChain,
     kin: &Kinematics,
     vel: &Velocities,
-) -> [SpatialInertiaRate; N] {
-    let mut out = [SpatialInertiaRate::ZERO; N];
-    for (i, rate) in out.iter_mut().enumerate() {
-        let body = &chain.joints[i].body;
-        let r = &kin.rot[i];
-        let w = vel.v[i].w;
-        let c = kin.pos[i] + r * body.com;
-        let c_dot = vel.v[i].v + w.cross(&c);
-        let ic = r * body.inertia_com * r.transpose();
-        let wx = w.cross_matrix();
-        // d/dt (R Ic R^T) = [w]x Ic_w - Ic_w [w]x ; d/dt m(|c|^2 1 - c c^T).
-        let ic_dot = wx * ic - ic * wx;
-        let shift_dot = Matrix3::identity() * (2.0 * c.dot(&c_dot))
-            - c_dot * c.transpose()
-            - c * c_dot.transpose();
-        *rate = SpatialInertiaRate {
-            h_dot: c_dot * body.mass,
-            io_dot: ic_dot + shift_dot * body.mass,
-        };
+) -> ([SpatialInertia; N], [SpatialInertiaRate; N]) {
+    let mut links = [SpatialInertia::ZERO; N];
+    let mut rates = [SpatialInertiaRate::ZERO; N];
+    for i in 0..N {
+        let (c, ic) = link_com_inertia(chain, kin, i);
+        links[i] = spatial_inertia(chain.mass[i], &c, &ic);
+        rates[i] = spatial_inertia_rate(chain.mass[i], &c, &ic, &vel.v[i]);
     }
-    out
+    (links, rates)
 }
 
 /// Composite (subtree) inertias `I^c_i = sum_{k >= i} I_k`.
@@ -187,24 +264,29 @@ pub fn mass_matrix(kin: &Kinematics, comp: &[SpatialInertia; N]) -> SMatrix<f64,
     m
 }
 
-/// `dM/dt`: `d/dt [S_i . I^c_j S_j] = S_i_dot . F_j + S_i . (I^c_j_dot S_j + I^c_j S_j_dot)`.
-pub fn mass_matrix_dot(
+/// `M` and `dM/dt` together: `d/dt [S_i . I^c_j S_j] = S_i_dot . F_j + S_i . (I^c_j_dot S_j +
+/// I^c_j S_j_dot)` with `F_j = I^c_j S_j` shared.
+pub fn mass_matrix_and_dot(
     kin: &Kinematics,
     vel: &Velocities,
     comp: &[SpatialInertia; N],
     comp_rate: &[SpatialInertiaRate; N],
-) -> SMatrix<f64, N, N> {
+) -> (SMatrix<f64, N, N>, SMatrix<f64, N, N>) {
+    let mut m = SMatrix::<f64, N, N>::zeros();
     let mut m_dot = SMatrix::<f64, N, N>::zeros();
     for j in 0..N {
         let f = comp[j].apply(&kin.s[j]);
         let f_dot = comp_rate[j].apply(&kin.s[j]) + comp[j].apply(&vel.s_dot[j]);
         for i in 0..=j {
+            let mij = kin.s[i].dot(&f);
+            m[(i, j)] = mij;
+            m[(j, i)] = mij;
             let d = vel.s_dot[i].dot(&f) + kin.s[i].dot(&f_dot);
             m_dot[(i, j)] = d;
             m_dot[(j, i)] = d;
         }
     }
-    m_dot
+    (m, m_dot)
 }
 
 /// `g(q)_i = S_i . (I^c_i a_g)` with the fictitious upward base acceleration `a_g = (0, +g e_z)`.
