@@ -35,7 +35,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| black_box(&a) * black_box(&v))
     });
 
-    // M, dM/dt, C q_dot, g, 6x7 J and dJ/dt from one kinematic pass.
+    // M, dM/dt, C q_dot, g, dH/dq, 6x7 J and dJ/dt from one kinematic pass.
     c.bench_function("panda/dynamics_bundle", |b| {
         b.iter(|| model.dynamics(black_box(&q), black_box(&v)))
     });
@@ -71,8 +71,7 @@ fn bench(c: &mut Criterion) {
             let k_z = j * (lambda + gamma) - j_minv * d.mass_dot + j_dot;
             let jjt = (j * j.transpose()).try_inverse().expect("J full rank");
             let j_pinv = j.transpose() * jjt;
-            let dh_dq = d.gravity + d.coriolis - d.mass_dot * v;
-            dh_dq + d.mass * (j_pinv * (black_box(tau_c) - k_z * v))
+            d.hamiltonian_gradient + d.mass * (j_pinv * (black_box(tau_c) - k_z * v))
         })
     });
 }

@@ -183,7 +183,8 @@ fn kinetic_gradient_matches_finite_differences_of_the_mass_matrix() {
         // dH/dq = g + C q_dot - M_dot q_dot (algorithms.md 5).
         let d = model.dynamics(&q, &v);
         let dh = d.gravity + d.coriolis - d.mass_dot * v;
-        assert!((model.hamiltonian_gradient(&q, &v) - dh).amax() < 1e-12);
+        assert!((model.hamiltonian_gradient(&q, &v) - dh).amax() < 1e-10);
+        assert!((model.kinetic_gradient(&q, &v) - (d.coriolis - d.mass_dot * v)).amax() < 1e-10);
     }
     println!("max |kinetic_gradient - FD| = {worst:.2e}");
     assert!(worst < 1e-8, "kinetic gradient vs FD {worst:e}");
@@ -218,6 +219,7 @@ fn separate_methods_agree_with_the_one_pass_bundle() {
         assert_eq!(d.mass_dot, model.mass_matrix_dot(&q, &v));
         assert_eq!(d.coriolis, model.coriolis(&q, &v));
         assert_eq!(d.gravity, model.gravity(&q));
+        assert_eq!(d.hamiltonian_gradient, model.hamiltonian_gradient(&q, &v));
         assert_eq!(d.flange_jacobian, model.flange_jacobian(&q));
         assert_eq!(d.flange_jacobian_dot, model.flange_jacobian_dot(&q, &v));
         assert_eq!(d.flange_position, model.flange_position(&q));

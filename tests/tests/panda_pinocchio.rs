@@ -106,8 +106,9 @@ fn panda_model_matches_pinocchio_at_100_random_states() {
         "flange rotation",
         "flange Jacobian",
         "dJ/dt q_dot",
+        "dH/dq = g + C q_dot - M_dot q_dot",
     ];
-    let mut worst = [0.0_f64; 8];
+    let mut worst = [0.0_f64; 9];
     let samples = reference["samples"].as_array().expect("samples array");
     assert_eq!(samples.len(), 100);
     for s in samples {
@@ -115,6 +116,14 @@ fn panda_model_matches_pinocchio_at_100_random_states() {
         let v = Vector::<7>::from_column_slice(&vector(&s["v"], "v"));
         let d = model.dynamics(&q, &v);
         let pose = model.flange_pose(&q);
+        let (g, c) = (
+            vector(&s["gravity"], "gravity"),
+            vector(&s["coriolis"], "coriolis"),
+        );
+        let m_dot = matrix(&s["mass_dot"], "mass_dot");
+        let dh_dq: Vec<f64> = (0..7)
+            .map(|i| g[i] + c[i] - (0..7).map(|j| m_dot[i][j] * v[j]).sum::<f64>())
+            .collect();
         let errors = [
             max_diff(&d.mass, &matrix(&s["mass"], "mass")),
             max_diff_vec(&d.coriolis, &vector(&s["coriolis"], "coriolis")),
@@ -133,6 +142,7 @@ fn panda_model_matches_pinocchio_at_100_random_states() {
                 &(d.flange_jacobian_dot * v),
                 &vector(&s["jacobian_dot_v"], "jacobian_dot_v"),
             ),
+            max_diff_vec(&model.hamiltonian_gradient(&q, &v), &dh_dq),
         ];
         for (w, e) in worst.iter_mut().zip(errors) {
             *w = w.max(e);

@@ -75,6 +75,8 @@ pub struct PandaDynamics {
     pub coriolis: SVector<f64, 7>,
     /// `g(q)` (N m).
     pub gravity: SVector<f64, 7>,
+    /// `dH/dq = g + C q_dot - M_dot q_dot` at fixed momentum (eq. 1c, algorithms.md 5) (N m).
+    pub hamiltonian_gradient: SVector<f64, 7>,
     /// Flange Jacobian, rows `(v; w)` in base axes (m/rad, 1).
     pub flange_jacobian: SMatrix<f64, 6, 7>,
     /// Its time derivative along `q_dot`.
@@ -205,7 +207,7 @@ impl PandaModel {
         recursive::gravity(&kin, &comp)
     }
 
-    /// `M`, `dM/dt`, `C q_dot`, `g`, the flange Jacobian and its derivative from one pass.
+    /// `M`, `dM/dt`, `C q_dot`, `g`, `dH/dq`, the flange Jacobian and its derivative from one pass.
     pub fn dynamics(&self, q: &Vector<7>, q_dot: &Vector<7>) -> PandaDynamics {
         let kin = recursive::kinematics(&self.prepared, q);
         let vel = recursive::velocities(&kin, q_dot);
@@ -213,26 +215,17 @@ impl PandaModel {
         let comp = recursive::composite(&links);
         let comp_rates = recursive::composite_rates(&rates);
         let (mass, mass_dot) = recursive::mass_matrix_and_dot(&kin, &vel, &comp, &comp_rates);
+        let gravity = recursive::gravity(&kin, &comp);
         PandaDynamics {
             mass,
             mass_dot,
             coriolis: recursive::coriolis(&kin, &vel, &links, q_dot),
-            gravity: recursive::gravity(&kin, &comp),
+            gravity,
+            hamiltonian_gradient: gravity + recursive::kinetic_gradient(&vel, &links),
             flange_jacobian: recursive::flange_jacobian(&kin),
             flange_jacobian_dot: recursive::flange_jacobian_dot(&kin, &vel),
             flange_position: kin.flange_pos,
         }
-    }
-
-    /// `(C q_dot, dM/dt)` for the kinetic gradient and `dM/dt` alone.
-    fn coriolis_and_mass_dot(&self, q: &Vector<7>, q_dot: &Vector<7>) -> (Vector<7>, Matrix<7, 7>) {
-        let kin = recursive::kinematics(&self.prepared, q);
-        let vel = recursive::velocities(&kin, q_dot);
-        let (links, rates) = recursive::link_inertias_and_rates(&self.prepared, &kin, &vel);
-        let comp = recursive::composite(&links);
-        let comp_rates = recursive::composite_rates(&rates);
-        let (_, mass_dot) = recursive::mass_matrix_and_dot(&kin, &vel, &comp, &comp_rates);
-        (recursive::coriolis(&kin, &vel, &links, q_dot), mass_dot)
     }
 }
 
@@ -258,27 +251,30 @@ impl MechanicalModel<7, 7, 2> for PandaModel {
     }
 
     fn mass_matrix_dot(&self, q: &Vector<7>, q_dot: &Vector<7>) -> Matrix<7, 7> {
-        self.coriolis_and_mass_dot(q, q_dot).1
-    }
-
-    /// `-1/2 [q_dot^T dM/dq_k q_dot]_k = C q_dot - M_dot q_dot` (algorithms.md 5, from
-    /// `C q_dot = M_dot q_dot - 1/2 d/dq (q_dot^T M q_dot)`).
-    fn kinetic_gradient(&self, q: &Vector<7>, q_dot: &Vector<7>) -> Vector<7> {
-        let (c, m_dot) = self.coriolis_and_mass_dot(q, q_dot);
-        c - m_dot * q_dot
-    }
-
-    /// `dH/dq = g + C q_dot - M_dot q_dot` (eq. 1c, algorithms.md 5) from one pass instead of
-    /// the default's two.
-    fn hamiltonian_gradient(&self, q: &Vector<7>, q_dot: &Vector<7>) -> Vector<7> {
         let kin = recursive::kinematics(&self.prepared, q);
         let vel = recursive::velocities(&kin, q_dot);
         let (links, rates) = recursive::link_inertias_and_rates(&self.prepared, &kin, &vel);
         let comp = recursive::composite(&links);
         let comp_rates = recursive::composite_rates(&rates);
-        let (_, mass_dot) = recursive::mass_matrix_and_dot(&kin, &vel, &comp, &comp_rates);
-        recursive::gravity(&kin, &comp) + recursive::coriolis(&kin, &vel, &links, q_dot)
-            - mass_dot * q_dot
+        recursive::mass_matrix_dot(&kin, &vel, &comp, &comp_rates)
+    }
+
+    /// `-1/2 [q_dot^T dM/dq_k q_dot]_k` (algorithms.md 5), in O(n) from the subtree momenta; it
+    /// equals `C q_dot - M_dot q_dot` (tests check both that and finite differences of M).
+    fn kinetic_gradient(&self, q: &Vector<7>, q_dot: &Vector<7>) -> Vector<7> {
+        let kin = recursive::kinematics(&self.prepared, q);
+        let vel = recursive::velocities(&kin, q_dot);
+        let links = recursive::link_inertias(&self.prepared, &kin);
+        recursive::kinetic_gradient(&vel, &links)
+    }
+
+    /// `dH/dq = g + kinetic_gradient` (eq. 1c) from one kinematic pass.
+    fn hamiltonian_gradient(&self, q: &Vector<7>, q_dot: &Vector<7>) -> Vector<7> {
+        let kin = recursive::kinematics(&self.prepared, q);
+        let vel = recursive::velocities(&kin, q_dot);
+        let links = recursive::link_inertias(&self.prepared, &kin);
+        let comp = recursive::composite(&links);
+        recursive::gravity(&kin, &comp) + recursive::kinetic_gradient(&vel, &links)
     }
 
     /// Gravitational potential `V(q)` (J), zero for all mass at base height.

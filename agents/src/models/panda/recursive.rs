@@ -337,6 +337,42 @@ pub fn coriolis(
     c
 }
 
+/// Kinetic gradient `-1/2 [q_dot^T (dM/dq_k) q_dot]_k` in O(n): turning joint k rigidly
+/// rotates the subtree, so `dT/dq_k = (V_{k-1} x S_k) . h^c_k = S_k_dot . h^c_k` with the
+/// subtree momentum `h^c_k = sum_{b >= k} I_b V_b`.
+pub fn kinetic_gradient(vel: &Velocities, links: &[SpatialInertia; N]) -> SVector<f64, N> {
+    let mut out = SVector::<f64, N>::zeros();
+    let mut momentum = Force {
+        n: Vector3::zeros(),
+        f: Vector3::zeros(),
+    };
+    for k in (0..N).rev() {
+        momentum = momentum + links[k].apply(&vel.v[k]);
+        out[k] = -vel.s_dot[k].dot(&momentum);
+    }
+    out
+}
+
+/// `dM/dt` alone (see [`mass_matrix_and_dot`]).
+pub fn mass_matrix_dot(
+    kin: &Kinematics,
+    vel: &Velocities,
+    comp: &[SpatialInertia; N],
+    comp_rate: &[SpatialInertiaRate; N],
+) -> SMatrix<f64, N, N> {
+    let mut m_dot = SMatrix::<f64, N, N>::zeros();
+    for j in 0..N {
+        let f = comp[j].apply(&kin.s[j]);
+        let f_dot = comp_rate[j].apply(&kin.s[j]) + comp[j].apply(&vel.s_dot[j]);
+        for i in 0..=j {
+            let d = vel.s_dot[i].dot(&f) + kin.s[i].dot(&f_dot);
+            m_dot[(i, j)] = d;
+            m_dot[(j, i)] = d;
+        }
+    }
+    m_dot
+}
+
 /// Geometric flange Jacobian, rows `(v; w)`: linear velocity of the flange origin, then angular
 /// velocity, both in base axes (Pinocchio's LOCAL_WORLD_ALIGNED, libfranka's zeroJacobian).
 pub fn flange_jacobian(kin: &Kinematics) -> SMatrix<f64, 6, N> {
