@@ -40,6 +40,23 @@ fn bench(c: &mut Criterion) {
         b.iter(|| model.dynamics(black_box(&q), black_box(&v)))
     });
 
+    // Pieces, to see where the time goes.
+    c.bench_function("panda/part/forward_kinematics", |b| {
+        b.iter(|| model.flange_position(black_box(&q)))
+    });
+    c.bench_function("panda/part/jacobian_dot", |b| {
+        b.iter(|| model.flange_jacobian_dot(black_box(&q), black_box(&v)))
+    });
+    c.bench_function("panda/part/mass_matrix", |b| {
+        b.iter(|| model.mass_matrix(black_box(&q)))
+    });
+    c.bench_function("panda/part/mass_matrix_dot", |b| {
+        b.iter(|| model.mass_matrix_dot(black_box(&q), black_box(&v)))
+    });
+    c.bench_function("panda/part/hamiltonian_gradient", |b| {
+        b.iter(|| model.hamiltonian_gradient(black_box(&q), black_box(&v)))
+    });
+
     // The same terms through the MechanicalModel trait, one call each (each redoes the FK).
     c.bench_function("panda/trait_calls", |b| {
         b.iter(|| {
