@@ -53,7 +53,10 @@ def sample(model, data, fid, q, v):
     pin.updateFramePlacements(model, data)
     pose = data.oMf[fid]
     acc = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-    jac = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+    jac = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED).copy()
+    pin.computeJointJacobiansTimeVariation(model, data, q, v)
+    pin.updateFramePlacements(model, data)
+    jac_dot = pin.getFrameJacobianTimeVariation(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
     return {
         "q": q.tolist(),
         "v": v.tolist(),
@@ -64,6 +67,7 @@ def sample(model, data, fid, q, v):
         "flange_translation": pose.translation.tolist(),
         "flange_rotation": pose.rotation.tolist(),
         "jacobian": jac.tolist(),
+        "jacobian_dot": jac_dot.tolist(),
         "jacobian_dot_v": np.concatenate([acc.linear, acc.angular]).tolist(),
     }
 

@@ -1,7 +1,7 @@
 //! The Panda model (coop-agents) against Pinocchio on the same URDF.
 //!
 //! Runs `tests/python/panda_reference.py` with `python3` from PATH (needs `pip install pin`),
-//! which prints Pinocchio's M, C q_dot, g, dM/dt, flange pose, flange Jacobian and dJ/dt q_dot at
+//! which prints Pinocchio's M, C q_dot, g, dM/dt, flange pose, flange Jacobian, dJ/dt and dJ/dt q_dot at
 //! 100 seeded random states, and checks coop's values to 1e-9 (absolute, per entry).
 //! shared/ is found as in the script: $COOP_SHARED, else `../shared` beside the workspace.
 
@@ -106,9 +106,10 @@ fn panda_model_matches_pinocchio_at_100_random_states() {
         "flange rotation",
         "flange Jacobian",
         "dJ/dt q_dot",
+        "dJ/dt",
         "dH/dq = g + C q_dot - M_dot q_dot",
     ];
-    let mut worst = [0.0_f64; 9];
+    let mut worst = [0.0_f64; 10];
     let samples = reference["samples"].as_array().expect("samples array");
     assert_eq!(samples.len(), 100);
     for s in samples {
@@ -141,6 +142,10 @@ fn panda_model_matches_pinocchio_at_100_random_states() {
             max_diff_vec(
                 &(d.flange_jacobian_dot * v),
                 &vector(&s["jacobian_dot_v"], "jacobian_dot_v"),
+            ),
+            max_diff(
+                &d.flange_jacobian_dot,
+                &matrix(&s["jacobian_dot"], "jacobian_dot"),
             ),
             max_diff_vec(&model.hamiltonian_gradient(&q, &v), &dh_dq),
         ];
