@@ -415,3 +415,28 @@ fn bad_urdf_input_gives_errors_naming_the_field() {
     let err = PandaModel::from_urdf_file("/nonexistent/panda.urdf").unwrap_err();
     assert!(matches!(err, PandaModelError::Io { .. }), "{err}");
 }
+
+#[test]
+fn gaz_friction_vanishes_at_rest_and_grows_with_speed() {
+    use coop_agents::models::panda::friction::{gaz_friction, PHI1, PHI2, PHI3};
+    assert_eq!(gaz_friction(&Vector::<7>::zeros()), Vector::<7>::zeros());
+    let slow = gaz_friction(&Vector::<7>::repeat(0.1));
+    let fast = gaz_friction(&Vector::<7>::repeat(1.0));
+    let back = gaz_friction(&Vector::<7>::repeat(-1.0));
+    for j in 0..7 {
+        assert!(
+            0.0 < slow[j] && slow[j] < fast[j],
+            "joint {} dissipates",
+            j + 1
+        );
+        assert!(back[j] < 0.0, "joint {} opposes negative motion", j + 1);
+        // Saturation: phi1 (1 - sigmoid(phi3)) as q_dot -> infinity.
+        let limit = PHI1[j] * (1.0 - 1.0 / (1.0 + (-PHI2[j] * PHI3[j]).exp()));
+        let far = gaz_friction(&Vector::<7>::repeat(50.0))[j];
+        assert!(
+            (far - limit).abs() < 1e-9,
+            "joint {} saturates at {limit}",
+            j + 1
+        );
+    }
+}

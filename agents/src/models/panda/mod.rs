@@ -16,12 +16,14 @@
 //!   analytic: every vector fixed on a link moving with spatial velocity `V` changes as `V x (.)`,
 //!   so no step size and no truncation error (algorithms.md 5.5 names this alternative to
 //!   central differences); tests check both against central differences.
-//!   Friction (hardware.md B.3) is not part of the model: the robot compensates it.
+//!   Friction is not part of the model (the robot compensates it); [`friction::gaz_friction`]
+//!   gives Gaz et al.'s identified joint friction (hardware.md B.3) for a simulated plant.
 //!
 //! No method allocates; only the constructors (URDF parsing) do.
 
 mod chain;
 mod error;
+pub mod friction;
 mod gaz;
 mod height_potential;
 pub mod limits;
