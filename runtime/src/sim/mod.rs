@@ -8,13 +8,14 @@
 
 pub mod agent;
 pub mod build;
-pub mod edges;
+pub mod node;
 pub mod summary;
 
 use crate::observe::{AgentMeta, AgentSample, EdgeMeta, EdgeSample, RunMeta, RunObserver};
 use crate::scenario::{Method, Scenario};
-use agent::{Agent, V2};
-use edges::SimEdge;
+use agent::V2;
+use coop_network::{ChannelLedger, Link};
+use node::{EndTick, Node};
 use std::time::Instant;
 use summary::{AgentSummary, EdgeSummary, EnergySummary, LinkSummary, Summary};
 
@@ -31,7 +32,7 @@ pub struct SimOptions {
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
     #[error(transparent)]
-    Edge(#[from] edges::EdgeBuildError),
+    Edge(#[from] node::EdgeBuildError),
     #[error("agent {agent}: {fault}")]
     Agent {
         agent: String,
@@ -98,33 +99,50 @@ pub fn run(
     let duration = options.duration_s.unwrap_or(scenario.duration_s);
     let ts = scenario.period_s;
     let steps = (duration / ts).round() as u64;
-    let mut agents: Vec<Box<dyn Agent>> = build::agents(scenario);
-    let mut edges: Vec<SimEdge> = scenario
+    let mut nodes: Vec<Node> = build::agents(scenario)
+        .into_iter()
+        .enumerate()
+        .map(|(i, a)| Node::new(i, a, scenario))
+        .collect::<Result<_, _>>()?;
+    // links[e] = [a -> b, b -> a]; the canonical "no delay" is one control period.
+    let mut links: Vec<[Link; 2]> = scenario
         .edges
         .iter()
-        .enumerate()
-        .map(|(k, e)| SimEdge::new(k, e, scenario))
-        .collect::<Result<_, _>>()?;
+        .map(|_| [Link::one_period(ts), Link::one_period(ts)])
+        .collect();
+    let couplings: Vec<_> = scenario
+        .edges
+        .iter()
+        .map(node::coupling)
+        .collect::<Result<_, _>>()
+        .map_err(|message| node::EdgeBuildError {
+            a: String::new(),
+            b: String::new(),
+            message,
+        })?;
+    let mut ledgers: Vec<ChannelLedger> = scenario
+        .edges
+        .iter()
+        .map(|_| ChannelLedger::new())
+        .collect();
     let meta = meta(scenario);
     for o in observers.iter_mut() {
         o.start(&meta).map_err(SimError::Observer)?;
     }
-    let n_agents = agents.len();
-    let mut outputs = vec![V2::zeros(); n_agents];
-    let mut coop = vec![V2::zeros(); n_agents];
-    let mut agent_stats: Vec<AgentStats> = agents
+    let mut agent_stats: Vec<AgentStats> = nodes
         .iter_mut()
-        .map(|a| {
-            a.measure();
+        .map(|n| {
+            n.measure();
             AgentStats {
                 path: 0.0,
-                last_z: a.z(),
-                max_tau: vec![0.0; a.dims().1],
+                last_z: n.agent.z(),
+                max_tau: vec![0.0; n.agent.dims().1],
                 singular: 0,
             }
         })
         .collect();
-    let mut edge_stats: Vec<EdgeStats> = edges
+    let mut edge_stats: Vec<EdgeStats> = scenario
+        .edges
         .iter()
         .map(|_| EdgeStats {
             last_above_cm: None,
@@ -132,27 +150,45 @@ pub fn run(
             error: f64::NAN,
         })
         .collect();
+    let mut ticks: Vec<[EndTick; 2]> = vec![[EndTick::default(); 2]; scenario.edges.len()];
     let mut hd_prev: Option<f64> = None;
     let mut hd_max_increase = f64::NEG_INFINITY;
     let mut progress = Progress::new(options.progress, steps);
 
     for k in 0..=steps {
         let t = k as f64 * ts;
-        for (i, a) in agents.iter_mut().enumerate() {
-            outputs[i] = a.measure();
-            coop[i] = V2::zeros();
+        for n in nodes.iter_mut() {
+            n.measure();
         }
-        let mut potential_total = 0.0;
-        for (e, edge) in edges.iter_mut().enumerate() {
-            let (ia, ib) = (edge.spec.a, edge.spec.b);
-            let tick = edge.step(k, t, ts, [outputs[ia], outputs[ib]]);
-            coop[ia] += tick.coop[0];
-            coop[ib] += tick.coop[1];
-            potential_total += tick.potential_j;
-            // Consensus error on the true coordinates, eq. 5.
-            let err = (agents[ia].z() - agents[ib].z()
-                + V2::new(edge.spec.z_star[0], edge.spec.z_star[1]))
-            .norm();
+        for (e, spec) in scenario.edges.iter().enumerate() {
+            let ends = [spec.a, spec.b];
+            for slot in 0..2 {
+                // links[e][1 - slot] carries packets towards `slot`.
+                let node = &mut nodes[ends[slot]];
+                links[e][1 - slot].deliver_due(t, |p| node.receive(e, p));
+            }
+        }
+        for n in nodes.iter_mut() {
+            n.exchange(k, t, |end, tick, packet| {
+                ticks[end.edge][end.slot] = *tick;
+                if let Some(p) = packet {
+                    links[end.edge][end.slot].send(p, t);
+                }
+            });
+        }
+        let mut hd = 0.0;
+        for (e, spec) in scenario.edges.iter().enumerate() {
+            let [ta, tb] = ticks[e];
+            if scenario.method == Method::RPbc {
+                ledgers[e].record(ts, ta.power_w + tb.power_w);
+            }
+            // Consensus error on the true coordinates, eq. 5; for IDA-PBC also the edge potential.
+            let err_vec = nodes[spec.a].agent.z() - nodes[spec.b].agent.z()
+                + V2::new(spec.z_star[0], spec.z_star[1]);
+            if scenario.method == Method::IdaPbc {
+                hd += coop_agents::potentials::EdgePotential::value(&couplings[e], &err_vec);
+            }
+            let err = err_vec.norm();
             let st = &mut edge_stats[e];
             st.error = err;
             if err >= 0.01 {
@@ -163,45 +199,27 @@ pub fn run(
             }
             let sample = EdgeSample {
                 t_s: t,
-                wave_a: &tick.wave[0],
-                wave_b: &tick.wave[1],
-                power_a_w: tick.power_w[0],
-                power_b_w: tick.power_w[1],
-                ledger_j: edge.ledger.energy_j(),
+                wave_a: &ta.wave,
+                wave_b: &tb.wave,
+                power_a_w: ta.power_w,
+                power_b_w: tb.power_w,
+                ledger_j: ledgers[e].energy_j(),
                 error_m: err,
             };
             for o in observers.iter_mut() {
                 o.edge(e, &sample);
             }
         }
-        // Leader terms (eqs 24 and 30 with r*_i = lambda z*_i): r-PBC adds B (lambda z* - r) to
-        // tau_c; IDA-PBC adds B (z - z*) to dVc/dz.
-        for (i, spec) in scenario.agents.iter().enumerate() {
-            if let Some(l) = &spec.leader {
-                let (b, zs) = (V2::new(l.b[0], l.b[1]), V2::new(l.z_star[0], l.z_star[1]));
-                match scenario.method {
-                    Method::RPbc => {
-                        let lambda = spec.rpbc.as_ref().map_or(1.0, |r| r.lambda);
-                        coop[i] += (zs * lambda - outputs[i]).component_mul(&b);
-                    }
-                    Method::IdaPbc => {
-                        let e = agents[i].z() - zs;
-                        coop[i] += e.component_mul(&b);
-                        potential_total += 0.5 * e.dot(&e.component_mul(&b));
-                    }
-                }
-            }
-        }
-        let mut hd = potential_total;
-        for (i, a) in agents.iter_mut().enumerate() {
-            a.command(&coop[i], t).map_err(|fault| SimError::Agent {
+        for (i, n) in nodes.iter_mut().enumerate() {
+            n.command(t).map_err(|fault| SimError::Agent {
                 agent: scenario.agents[i].name.clone(),
                 fault,
             })?;
-            let s = a.signals();
+            hd += n.leader_potential_j;
+            let s = n.agent.signals();
             hd += s.storage_j;
             let st = &mut agent_stats[i];
-            let z = a.z();
+            let z = n.agent.z();
             st.path += (z - st.last_z).norm();
             st.last_z = z;
             for (m, tau) in st.max_tau.iter_mut().enumerate() {
@@ -235,8 +253,8 @@ pub fn run(
         if k == steps {
             break;
         }
-        for a in agents.iter_mut() {
-            a.advance(ts, scenario.substeps);
+        for n in nodes.iter_mut() {
+            n.agent.advance(ts, scenario.substeps);
         }
         progress.tick(k, wall.elapsed().as_secs_f64());
     }
@@ -246,17 +264,18 @@ pub fn run(
     }
 
     let names = |i: usize| scenario.agents[i].name.clone();
-    let channel_min = edges
+    let channel_min = ledgers
         .iter()
-        .map(|e| e.ledger.min_energy_j())
+        .map(|l| l.min_energy_j())
         .fold(f64::INFINITY, f64::min);
     Ok(Summary {
         scenario: scenario.name.clone(),
         duration_s: steps as f64 * ts,
-        agents: agents
+        agents: nodes
             .iter()
             .enumerate()
-            .map(|(i, a)| {
+            .map(|(i, n)| {
+                let a = &n.agent;
                 let s = a.signals();
                 AgentSummary {
                     name: names(i),
@@ -270,23 +289,24 @@ pub fn run(
                 }
             })
             .collect(),
-        edges: edges
+        edges: scenario
+            .edges
             .iter()
             .zip(&edge_stats)
-            .map(|(e, st)| {
+            .zip(&ledgers)
+            .map(|((e, st), ledger)| {
                 let below = |last: Option<f64>| match last {
                     None => Some(0.0),
                     Some(t) if t + 0.5 * ts < steps as f64 * ts => Some(t + ts),
                     Some(_) => None,
                 };
                 EdgeSummary {
-                    a: names(e.spec.a),
-                    b: names(e.spec.b),
+                    a: names(e.a),
+                    b: names(e.b),
                     error_final_m: st.error,
                     t_below_1cm_s: below(st.last_above_cm),
                     t_below_1mm_s: below(st.last_above_mm),
-                    channel_min_j: (scenario.method == Method::RPbc)
-                        .then(|| e.ledger.min_energy_j()),
+                    channel_min_j: (scenario.method == Method::RPbc).then(|| ledger.min_energy_j()),
                 }
             })
             .collect(),
