@@ -1,9 +1,14 @@
 //! The delay-dependent gain `f = sqrt(1 - dT/dt)` on a received wave (paper Remark 1, ref. [30],
 //! algorithms.md 1.4), with `1 - dT/dt` estimated from send stamps.
 
-/// Estimator of `f = sqrt(1 - dT/dt)` from consecutive used packets:
-/// `1 - dT/dt ~ (t_send - t_send_prev) / (t_recv - t_recv_prev)`, i.e. how much sender time
-/// one receiver second covers.
+/// Estimator of `f = sqrt(1 - dT/dt)` from the send stamps of used packets:
+/// `1 - dT/dt ~ d(t_send)/d(t_recv)`, how much sender time one receiver second covers.
+///
+/// The slope is taken over an exponentially weighted window of `window` packets (ratio of the
+/// weighted sums of send and receive intervals), not from the last pair alone: arrival gaps
+/// jitter by one sample, and a gain computed from the previous gap but held over the next one
+/// releases `E[next/prev] > 1` times the sent energy (Jensen), about 25 % too much for gaps
+/// alternating 1, 2, 1, 2.
 ///
 /// `max_gain` caps `f`. With the default cap 1 the gain only ever attenuates, so every discrete
 /// passivity guarantee of the reconstruction strategies is kept (`f^2 <= 1 - T'` still holds
@@ -13,9 +18,15 @@
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DelayGain {
     max_gain: f64,
+    forget: f64,
     last: Option<(f64, f64)>,
+    sum_send_s: f64,
+    sum_recv_s: f64,
     gain: f64,
 }
+
+/// Default averaging window of [`DelayGain`] (packets).
+pub const DEFAULT_GAIN_WINDOW: f64 = 32.0;
 
 impl Default for DelayGain {
     fn default() -> Self {
@@ -33,23 +44,38 @@ impl DelayGain {
         };
         Self {
             max_gain,
+            forget: 1.0 - 1.0 / DEFAULT_GAIN_WINDOW,
             last: None,
+            sum_send_s: 0.0,
+            sum_recv_s: 0.0,
             gain: 1.0,
         }
     }
 
+    /// Average the slope over about `window >= 1` packets (default [`DEFAULT_GAIN_WINDOW`]).
+    pub fn with_window(mut self, window: f64) -> Self {
+        let window = if window.is_finite() {
+            window.max(1.0)
+        } else {
+            DEFAULT_GAIN_WINDOW
+        };
+        self.forget = 1.0 - 1.0 / window;
+        self
+    }
+
     /// The gain for a packet sent at `t_send_s` and used at `t_recv_s` (s). The first packet gets 1.
     pub fn update(&mut self, t_send_s: f64, t_recv_s: f64) -> f64 {
-        let gain = match self.last {
-            Some((send_prev, recv_prev)) if t_recv_s > recv_prev => {
-                let ratio = (t_send_s - send_prev) / (t_recv_s - recv_prev);
-                if ratio.is_finite() {
-                    ratio.clamp(0.0, self.max_gain * self.max_gain).sqrt()
-                } else {
-                    1.0
-                }
+        if let Some((send_prev, recv_prev)) = self.last {
+            if t_recv_s > recv_prev {
+                self.sum_send_s = self.forget * self.sum_send_s + (t_send_s - send_prev);
+                self.sum_recv_s = self.forget * self.sum_recv_s + (t_recv_s - recv_prev);
             }
-            _ => 1.0,
+        }
+        let ratio = self.sum_send_s / self.sum_recv_s;
+        let gain = if self.last.is_some() && ratio.is_finite() {
+            ratio.clamp(0.0, self.max_gain * self.max_gain).sqrt()
+        } else {
+            1.0
         };
         self.last = Some((t_send_s, t_recv_s));
         self.gain = gain;

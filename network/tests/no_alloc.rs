@@ -1,0 +1,159 @@
+//! The per-step path allocates nothing after construction: edge sides of both methods with every
+//! strategy and coupling, links with every delay/loss/reorder/duplication model, the ledger and
+//! the packet codec. A counting global allocator armed on this thread only.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::path::Path;
+
+use coop_agents::potentials::{Quadratic, Scaled, ScaledProfile};
+use coop_agents::Vector;
+use coop_network::{
+    ChannelLedger, Coupling, DelayConfig, DuplicateConfig, IdaEdgeSide, LinkConfig, LossConfig,
+    ReceiverConfig, ReconstructionKind, ReorderConfig, RpbcEdgeSide, Scattering, Side, WavePacket,
+};
+
+struct Counting;
+thread_local! {
+    static ARMED: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<u64> = const { Cell::new(0) };
+}
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if ARMED.with(|a| a.get()) {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if ARMED.with(|a| a.get()) {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+type V2 = Vector<2>;
+const TS: f64 = 1e-3;
+
+fn allocations_during(f: impl FnOnce()) -> u64 {
+    COUNT.with(|c| c.set(0));
+    ARMED.with(|a| a.set(true));
+    f();
+    ARMED.with(|a| a.set(false));
+    COUNT.with(|c| c.get())
+}
+
+#[test]
+fn per_step_path_does_not_allocate() {
+    // The counter works.
+    assert!(allocations_during(|| drop(std::hint::black_box(vec![1u8; 8]))) > 0);
+    let link_config = LinkConfig {
+        delay: DelayConfig::RandomWalk {
+            t_min_s: 0.01,
+            t_max_s: 0.2,
+            max_rate: 2.0,
+            initial_s: None,
+        },
+        loss: LossConfig::GilbertElliott {
+            p_good_to_bad: 0.05,
+            p_bad_to_good: 0.3,
+            loss_good: 0.05,
+            loss_bad: 0.8,
+        },
+        reorder: Some(ReorderConfig {
+            probability: 0.1,
+            max_extra_s: 0.02,
+        }),
+        duplicate: Some(DuplicateConfig {
+            probability: 0.1,
+            max_extra_s: 0.02,
+        }),
+        seed: 4,
+        capacity: None,
+    };
+    let couplings = [
+        Coupling::Quadratic(Quadratic::new(V2::new(6.0, 3.0))),
+        Coupling::Scaled(Scaled {
+            gain: 6.0,
+            profile: ScaledProfile::new(0.05, 0.5).unwrap(),
+        }),
+    ];
+    let kinds = [
+        ReconstructionKind::ZeroFill,
+        ReconstructionKind::EnergyBudget,
+        ReconstructionKind::Wvm,
+        ReconstructionKind::HoldLastSample,
+    ];
+    for coupling in couplings {
+        for kind in kinds {
+            let st = Scattering::new(V2::new(6.0, 6.0)).unwrap();
+            let rx = ReceiverConfig {
+                reconstruction: kind,
+                delay_gain: true,
+                delay_gain_max: None,
+            };
+            let mut i = RpbcEdgeSide::new(Side::I, 1, 0, st, coupling, V2::zeros(), TS, kind)
+                .unwrap()
+                .with_receiver_config(&rx);
+            let mut j = RpbcEdgeSide::new(Side::J, 2, 0, st, coupling, V2::zeros(), TS, kind)
+                .unwrap()
+                .with_receiver_config(&rx)
+                .with_rate_transition(5)
+                .unwrap();
+            let mut ij = link_config.build(TS, Path::new(".")).unwrap();
+            let mut ji = link_config.build(TS, Path::new(".")).unwrap();
+            let mut ledger = ChannelLedger::new();
+            let mut run = |from: u64, to: u64| {
+                for k in from..to {
+                    let t = k as f64 * TS;
+                    ij.deliver_due(t, |p| j.receive(p));
+                    ji.deliver_due(t, |p| {
+                        let bytes = p.encode();
+                        if let Ok(p) = WavePacket::decode(&bytes) {
+                            i.receive(&p)
+                        }
+                    });
+                    let r = V2::new((3.0 * t).sin(), (2.0 * t).cos()) * 0.3;
+                    let si = i.step(k, t, &r);
+                    let sj = j.step(k, t, &-r);
+                    ledger.record(TS, si.power_in_w);
+                    ledger.record(TS, sj.power_in_w);
+                    if let Some(p) = si.packet {
+                        ij.send(&p, t);
+                    }
+                    if let Some(p) = sj.packet {
+                        ji.send(&p, t);
+                    }
+                }
+            };
+            run(0, 1000); // warm-up: fills the in-flight heaps once
+            let n = allocations_during(|| run(1000, 4000));
+            assert_eq!(n, 0, "{coupling:?} {kind:?}: {n} allocations");
+        }
+    }
+    // IDA-PBC edge side.
+    let q = Quadratic::new(V2::new(6.0, 6.0));
+    let mut i = IdaEdgeSide::new(Side::I, 1, 0, q, &V2::zeros()).unwrap();
+    let mut j = IdaEdgeSide::new(Side::J, 2, 0, q, &V2::zeros()).unwrap();
+    let mut ij = link_config.build(TS, Path::new(".")).unwrap();
+    let mut ji = link_config.build(TS, Path::new(".")).unwrap();
+    let mut run = |from: u64, to: u64| {
+        for k in from..to {
+            let t = k as f64 * TS;
+            ij.deliver_due(t, |p| j.receive(p));
+            ji.deliver_due(t, |p| i.receive(p));
+            let si = i.step(k, t, &V2::new(t.sin(), 0.0));
+            let sj = j.step(k, t, &V2::new(0.0, t.cos()));
+            ij.send(&si.packet, t);
+            ji.send(&sj.packet, t);
+        }
+    };
+    run(0, 1000);
+    assert_eq!(allocations_during(|| run(1000, 4000)), 0);
+}
