@@ -11,7 +11,41 @@
 //!   (not passive; for demonstrations).
 //! * [`ChannelLedger`] (`E_ch(k)`, algorithms.md 1.3) and [`LinkLedger`] (the summary's `links`).
 //!
-//! Everything called per step or per packet is allocation-free.
+//! Everything called per step or per packet is allocation-free (`tests/no_alloc.rs`).
+//!
+//! ## Per control step of one r-PBC edge side
+//!
+//! ```
+//! use coop_agents::{potentials::Quadratic, Vector};
+//! use coop_network::{ChannelLedger, Link, ReconstructionKind, RpbcEdgeSide, Scattering, Side};
+//! let (ts, a) = (1e-3, Vector::<2>::new(6.0, 6.0));
+//! let st = Scattering::new(a).unwrap(); // b = A: matched
+//! let new_side = |side: Side, id| RpbcEdgeSide::new(side, id, 0, st, Quadratic::new(a),
+//!     side.r_star(1.0, &Vector::zeros()), ts, ReconstructionKind::EnergyBudget).unwrap();
+//! let (mut i, mut j) = (new_side(Side::I, 1), new_side(Side::J, 2));
+//! let (mut ij, mut ji) = (Link::one_period(ts), Link::one_period(ts));
+//! let mut ledger = ChannelLedger::new();
+//! for k in 0..100u64 {
+//!     let t = k as f64 * ts;
+//!     ij.deliver_due(t, |p| j.receive(p));
+//!     ji.deliver_due(t, |p| i.receive(p));
+//!     let si = i.step(k, t, &Vector::<2>::new(0.1, 0.0)); // r_i of agent 1
+//!     let sj = j.step(k, t, &Vector::<2>::new(0.0, 0.2)); // r_j of agent 2
+//!     // si.tau goes into agent 1's tau_c, sj.tau into agent 2's.
+//!     ledger.record(ts, si.power_in_w);
+//!     ledger.record(ts, sj.power_in_w);
+//!     if let Some(p) = si.packet { ij.send(&p, t) }
+//!     if let Some(p) = sj.packet { ji.send(&p, t) }
+//! }
+//! assert!(ledger.min_energy_j() >= -1e-12);
+//! ```
+//!
+//! ## Passivity of the reconstruction strategies
+//!
+//! Zero fill and the energy budget are proven passive for any delay (also `dT/dt > 1`), jitter,
+//! reordering, duplication and loss, and checked by proptest (`tests/passivity_random_network.rs`).
+//! The authors' WVM is not: counterexamples are kept as tests. Hold-last-sample fails and is kept
+//! only to show the checks catch it. See [`reconstruction`].
 
 pub mod config;
 pub mod delay;

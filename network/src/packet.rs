@@ -394,6 +394,24 @@ mod tests {
         );
     }
 
+    #[test]
+    fn fuzz_seeds_stay_meaningful() {
+        let ok =
+            WavePacket::decode(include_bytes!("../fuzz/seeds/decode_packet/valid-2d.bin")).unwrap();
+        assert_eq!((ok.dim, ok.seq, ok.payload()), (2, 5, &[0.3, -0.2][..]));
+        let z = WavePacket::decode(include_bytes!(
+            "../fuzz/seeds/decode_packet/valid-6d-coords.bin"
+        ))
+        .unwrap();
+        assert_eq!(z.payload_kind(), Some(PayloadKind::Coordinates));
+        assert_eq!(
+            WavePacket::decode(include_bytes!(
+                "../fuzz/seeds/decode_packet/bad-version.bin"
+            )),
+            Err(PacketError::WrongVersion { got: 2 })
+        );
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(2000))]
         #[test]

@@ -8,7 +8,7 @@
 //! |---|---|---|
 //! | [`ZeroFill`] | `s_hat = 0` | **yes, proven**: each sent sample is used at most once, gaps carry no energy (2.2) |
 //! | [`EnergyBudget`] (EBR, default) | hold the last wave, scaled so the energy released never exceeds the sender's cumulative energy carried in the packets | **yes, proven**: `E_used <= E_known <= E_sent` by construction, for any delay, T' (even > 1), reordering, duplication, loss (2.4) |
-//! | [`Wvm`] (the authors') | hold, magnitude limited by the wave this side would send (`|s_hat| <= |s_out|` per entry) | **not proven** globally (2.3 caveat); never failed in tests |
+//! | [`Wvm`] (the authors') | hold, magnitude limited by the wave this side would send (`|s_hat| <= |s_out|` per entry) | **no**: only a per-port, per-sample bound. Proptest found runs where E_ch < 0, even with matched impedance and no loss (reordering alone): a hold is paid for by an outgoing wave that the other side also consumes (tests `wvm_*_can_create_energy`) |
 //! | [`HoldLastSample`] | reuse the last wave | **no**: it can release energy that was never sent; kept only to show the checks catch it |
 
 use coop_agents::Vector;
