@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::delay::DelayModel;
 use crate::loss::LossModel;
-use crate::packet::WavePacket;
+use crate::packet::{PayloadKind, WavePacket};
 
 /// A packet is due when `due_s <= t_now_s + DELIVERY_TOLERANCE_S`: absorbs the rounding of
 /// `k Ts + Ts` against `(k + 1) Ts`.

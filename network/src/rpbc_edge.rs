@@ -42,6 +42,10 @@ pub struct ReceiveStats {
     pub energy_known_j: f64,
     /// `E_used = sum Ts/2 |s_hat|^2`, the energy drawn from the channel (J).
     pub energy_used_j: f64,
+    /// Steps whose local output `r_i` (or loop solution) was not finite: the force was set to 0.
+    pub steps_nonfinite: u64,
+    /// Steps where the coupling loop did not converge (waves still exact, force approximate).
+    pub steps_not_converged: u64,
 }
 
 /// What one control step of an edge side produces.
@@ -255,7 +259,34 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
             &self.r_star,
             self.warm_start.as_ref(),
         );
-        self.warm_start = Some(solution.r_hat);
+        let finite = solution
+            .tau
+            .iter()
+            .chain(solution.s_out.iter())
+            .chain(solution.r_virtual.iter())
+            .all(|v| v.is_finite());
+        let solution = if finite {
+            self.warm_start = Some(solution.r_hat);
+            if !solution.converged {
+                self.stats.steps_not_converged += 1;
+            }
+            solution
+        } else {
+            // Never a NaN into a torque: zero force, with the port still consistent with s_hat
+            // (r from the wave, so the power identity and passivity hold).
+            self.stats.steps_nonfinite += 1;
+            self.warm_start = None;
+            let tau = Vector::<L>::zeros();
+            let r_virtual = self.scattering.virtual_output(self.side, &self.s_hat, &tau);
+            crate::scattering::LoopSolution {
+                tau,
+                r_virtual,
+                s_out: self.scattering.outgoing(self.side, &tau, &r_virtual),
+                r_hat: r_virtual,
+                iterations: 0,
+                converged: false,
+            }
+        };
         let s_out = solution.s_out;
         let power_in_w = 0.5 * (s_out.norm_squared() - self.s_hat.norm_squared());
         self.sum_out += s_out;

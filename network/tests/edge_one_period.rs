@@ -219,3 +219,28 @@ fn ida_edge_zero_before_first_arrival_then_holds_on_loss() {
     assert!(!si3.fresh);
     assert_eq!(i.stats().packets_late, 1);
 }
+
+#[test]
+fn non_finite_output_never_reaches_the_force() {
+    let gain = V2::new(6.0, 6.0);
+    let st = Scattering::new(gain).unwrap();
+    let mut i = RpbcEdgeSide::new(
+        Side::I,
+        1,
+        0,
+        st,
+        Quadratic::new(gain),
+        V2::zeros(),
+        TS,
+        ReconstructionKind::EnergyBudget,
+    )
+    .unwrap();
+    let s = i.step(0, 0.0, &V2::new(f64::NAN, 0.0));
+    assert_eq!(s.tau, V2::zeros());
+    assert!(s.s_out.iter().all(|v| v.is_finite()));
+    assert!((s.power_in_w + s.tau.dot(&s.r_virtual)).abs() < 1e-15);
+    assert_eq!(i.stats().steps_nonfinite, 1);
+    // The next finite step works normally.
+    let s = i.step(1, TS, &V2::new(0.1, 0.0));
+    assert!(s.tau.norm() > 0.0 && s.tau.iter().all(|v| v.is_finite()));
+}
