@@ -174,8 +174,12 @@ impl Link {
 
     /// Offer `packet` to the link at sender time `t_send_s` (s).
     pub fn send(&mut self, packet: &WavePacket, t_send_s: f64) {
-        let energy_j =
-            0.5 * self.sender_period_s * packet.payload().iter().map(|w| w * w).sum::<f64>();
+        // Only waves carry (virtual) energy; IDA-PBC coordinate packets count 0.
+        let energy_j = if packet.payload_kind() == Some(PayloadKind::Wave) {
+            0.5 * self.sender_period_s * packet.payload().iter().map(|w| w * w).sum::<f64>()
+        } else {
+            0.0
+        };
         self.stats.packets_sent += 1;
         self.stats.energy_sent_j += energy_j;
         let delay_s = self.delay.delay_at(t_send_s);
