@@ -379,6 +379,21 @@ delay_gain = true"#,
     }
 
     #[test]
+    fn trace_config_reads_a_relative_csv() {
+        let dir = std::env::temp_dir().join(format!("coop-network-trace-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("d.csv"), "time_s,delay_s\n0,0.2\n10,0.4\n").unwrap();
+        let c = parse(r#"delay = { kind = "trace", path = "d.csv" }"#).unwrap();
+        let mut link = c.build(0.01, &dir).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        let p = crate::WavePacket::new(crate::PayloadKind::Wave, 0, 0, 0, 5.0, &[1.0], 0.0);
+        link.send(&p, 5.0);
+        assert!((link.current_delay_s() - 0.3).abs() < 1e-12);
+        assert_eq!(link.deliver_due(5.29, |_| ()), 0);
+        assert_eq!(link.deliver_due(5.3, |_| ()), 1);
+    }
+
+    #[test]
     fn unknown_fields_and_kinds_are_errors() {
         assert!(parse(r#"delay = { kind = "constant", delay_s = 0.1, jitter = 2 }"#).is_err());
         assert!(parse(r#"delay = { kind = "warp" }"#).is_err());
