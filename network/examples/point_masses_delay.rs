@@ -2,7 +2,7 @@
 //! joined by one edge over random-walk delays with loss, per reconstruction strategy: the
 //! algorithms.md App. A.3 setup. Prints min E_ch and the final consensus error.
 //!
-//! `cargo run -p coop-network --example point_masses_delay --release`
+//! `DURATION=40 cargo run -p coop-network --example point_masses_delay` (default 20 s)
 
 use coop_agents::potentials::Quadratic;
 use coop_agents::Vector;
@@ -49,7 +49,11 @@ fn run(kind: ReconstructionKind, loss_p: f64, delay_gain: bool) -> (f64, f64, u6
     let (mut zi, mut vi) = (V2::new(0.0, 0.0), V2::zeros());
     let (mut zj, mut vj) = (V2::new(1.0, 0.5), V2::zeros());
     let mut ledger = ChannelLedger::new();
-    let steps = (20.0 / ts) as u64;
+    let duration: f64 = std::env::var("DURATION")
+        .ok()
+        .and_then(|d| d.parse().ok())
+        .unwrap_or(20.0);
+    let steps = (duration / ts) as u64;
     let sub = 10;
     for k in 0..steps {
         let t = k as f64 * ts;
@@ -87,7 +91,7 @@ fn main() {
         ] {
             let (min_ech, err, recon) = run(kind, loss, gain);
             println!(
-                "loss {loss:.2} gain {gain:5} {:>16}: min E_ch {min_ech:+.3e} J, |z1 - z2|(20 s) {err:.2e} m, reconstructed samples {recon}",
+                "loss {loss:.2} gain {gain:5} {:>16}: min E_ch {min_ech:+.3e} J, |z1 - z2|(end) {err:.2e} m, reconstructed samples {recon}",
                 format!("{kind:?}")
             );
         }

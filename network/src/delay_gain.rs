@@ -1,4 +1,4 @@
-//! The delay-dependent gain `f = sqrt(1 - dT/dt)` on a received wave (paper Remark 1, ref. [30],
+//! The delay-dependent gain `f = sqrt(1 - dT/dt)` on a received wave (paper Remark 1, ref. 30,
 //! algorithms.md 1.4), with `1 - dT/dt` estimated from send stamps.
 
 /// Estimator of `f = sqrt(1 - dT/dt)` from the send stamps of used packets:

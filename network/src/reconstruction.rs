@@ -158,7 +158,11 @@ impl<const L: usize> Reconstruct<L> for EnergyBudget<L> {
         let candidate = self.buffer;
         let budget_j = (input.energy_known_j - input.energy_used_j).max(0.0);
         let want_j = 0.5 * input.ts_s * candidate.norm_squared();
-        if want_j <= budget_j {
+        // `E_known - E_used` cancels two long sums: a fresh wave that exactly matches its own
+        // energy can come out an ulp over. Rounding slack of a few ulps of E_known keeps the
+        // strategy transparent when nothing is missing (E_ch error <= 1e-15 E_known per sample).
+        let slack_j = 4.0 * f64::EPSILON * input.energy_known_j;
+        if want_j <= budget_j + slack_j {
             candidate
         } else {
             // Scale by a hair under sqrt(budget/want) so rounding can never overdraw the budget.

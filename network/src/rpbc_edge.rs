@@ -42,6 +42,8 @@ pub struct ReceiveStats {
     pub energy_known_j: f64,
     /// `E_used = sum Ts/2 |s_hat|^2`, the energy drawn from the channel (J).
     pub energy_used_j: f64,
+    /// Fresh waves the strategy did not use as received (energy budget clipping them).
+    pub fresh_limited: u64,
     /// Steps whose local output `r_i` (or loop solution) was not finite: the force was set to 0.
     pub steps_nonfinite: u64,
     /// Steps where the coupling loop did not converge (waves still exact, force approximate).
@@ -171,7 +173,7 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
         Ok(self)
     }
 
-    /// Apply the delay gain `sqrt(1 - dT/dt)` of paper Remark 1 (ref. [30]) to fresh waves,
+    /// Apply the delay gain `sqrt(1 - dT/dt)` of paper Remark 1 (ref. 30) to fresh waves,
     /// estimated from the send stamps (see [`DelayGain`]).
     pub fn with_delay_gain(mut self, gain: DelayGain) -> Self {
         self.delay_gain = Some(gain);
@@ -362,6 +364,9 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
                 .s_out
         };
         let s_hat = self.reconstruction.reconstruct(&input, &mut outgoing_if);
+        if fresh.is_some_and(|f| f != s_hat) {
+            self.stats.fresh_limited += 1;
+        }
         // A non-finite wave must never reach a torque: fall back to zero (passive).
         self.s_hat = if s_hat.iter().all(|v| v.is_finite()) {
             s_hat

@@ -244,3 +244,41 @@ fn non_finite_output_never_reaches_the_force() {
     let s = i.step(1, TS, &V2::new(0.1, 0.0));
     assert!(s.tau.norm() > 0.0 && s.tau.iter().all(|v| v.is_finite()));
 }
+
+/// Without gaps (constant delay, no loss) reconstruction never engages: every strategy gives
+/// bit-identical forces, and the energy budget never clips a fresh wave.
+#[test]
+fn strategies_coincide_when_nothing_is_missing() {
+    use coop_network::{DelayModel, LossModel};
+    let gain = V2::new(6.0, 2.0);
+    let st = Scattering::new(V2::new(3.0, 5.0)).unwrap();
+    let run = |kind| {
+        let side = |s: Side, id| {
+            RpbcEdgeSide::new(s, id, 0, st, Quadratic::new(gain), V2::zeros(), TS, kind).unwrap()
+        };
+        let (mut i, mut j) = (side(Side::I, 1), side(Side::J, 2));
+        let mut ij = Link::new(DelayModel::constant(0.05), LossModel::None, 0, TS, 128);
+        let mut ji = Link::new(DelayModel::constant(0.05), LossModel::None, 0, TS, 128);
+        let mut taus = Vec::new();
+        for k in 0..3000u64 {
+            let t = k as f64 * TS;
+            ij.deliver_due(t, |p| j.receive(p));
+            ji.deliver_due(t, |p| i.receive(p));
+            let si = i.step(k, t, &V2::new((2.0 * t).sin(), 0.3));
+            let sj = j.step(k, t, &V2::new(0.1, (3.0 * t).cos()));
+            ij.send(&si.packet.unwrap(), t);
+            ji.send(&sj.packet.unwrap(), t);
+            taus.push((si.tau, sj.tau));
+        }
+        assert_eq!(i.stats().samples_reconstructed, 50, "only the initial wait");
+        taus
+    };
+    let reference = run(ReconstructionKind::ZeroFill);
+    for kind in [
+        ReconstructionKind::EnergyBudget,
+        ReconstructionKind::Wvm,
+        ReconstructionKind::HoldLastSample,
+    ] {
+        assert!(run(kind) == reference, "{kind:?} differs");
+    }
+}
