@@ -14,7 +14,12 @@ use std::path::Path;
 
 type V2 = Vector<2>;
 
-fn run(kind: ReconstructionKind, loss_p: f64, delay_gain: bool) -> (f64, f64, u64) {
+fn run(
+    kind: ReconstructionKind,
+    loss_p: f64,
+    delay_gain: bool,
+    playout_depth: u32,
+) -> (f64, f64, u64) {
     let (ts, lambda, gamma) = (0.01, 1.0, 3.0);
     let a = V2::new(6.0, 6.0);
     let st = Scattering::new(a).unwrap();
@@ -22,6 +27,7 @@ fn run(kind: ReconstructionKind, loss_p: f64, delay_gain: bool) -> (f64, f64, u6
         reconstruction: kind,
         delay_gain,
         delay_gain_max: None,
+        playout_depth,
     };
     let side = |s: Side, id| {
         RpbcEdgeSide::new(s, id, 0, st, Quadratic::new(a), V2::zeros(), ts, kind)
@@ -82,16 +88,23 @@ fn run(kind: ReconstructionKind, loss_p: f64, delay_gain: bool) -> (f64, f64, u6
 }
 
 fn main() {
-    for (loss, gain) in [(0.0, false), (0.05, false), (0.05, true), (0.3, false)] {
+    for (loss, gain, depth) in [
+        (0.0, false, 0),
+        (0.0, false, 4),
+        (0.05, false, 0),
+        (0.05, false, 4),
+        (0.05, true, 4),
+        (0.3, false, 4),
+    ] {
         for kind in [
             ReconstructionKind::ZeroFill,
             ReconstructionKind::EnergyBudget,
             ReconstructionKind::Wvm,
             ReconstructionKind::HoldLastSample,
         ] {
-            let (min_ech, err, recon) = run(kind, loss, gain);
+            let (min_ech, err, recon) = run(kind, loss, gain, depth);
             println!(
-                "loss {loss:.2} gain {gain:5} {:>16}: min E_ch {min_ech:+.3e} J, |z1 - z2|(end) {err:.2e} m, reconstructed samples {recon}",
+                "loss {loss:.2} gain {gain:5} playout {depth} {:>16}: min E_ch {min_ech:+.3e} J, |z1 - z2|(end) {err:.2e} m, reconstructed samples {recon}",
                 format!("{kind:?}")
             );
         }

@@ -306,10 +306,20 @@ pub struct ReceiverConfig {
     /// Cap on that gain (default 1: attenuate only, see [`DelayGain`]).
     #[serde(default)]
     pub delay_gain_max: Option<f64>,
+    /// Playout (jitter) buffer depth in network samples; 0 (default) is "newest wins" (2.1).
+    #[serde(default)]
+    pub playout_depth: u32,
 }
 
 impl ReceiverConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.playout_depth > crate::playout::MAX_PLAYOUT_DEPTH {
+            return Err(invalid(
+                "playout_depth",
+                self.playout_depth,
+                "must be <= 15",
+            ));
+        }
         if let Some(g) = self.delay_gain_max {
             if !(g.is_finite() && g >= 1.0) {
                 return Err(invalid("delay_gain_max", g, "must be finite and >= 1"));

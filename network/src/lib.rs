@@ -55,6 +55,7 @@ pub mod ledger;
 pub mod link;
 pub mod loss;
 pub mod packet;
+pub mod playout;
 pub mod reconstruction;
 pub mod rpbc_edge;
 pub mod scattering;

@@ -6,6 +6,7 @@ use coop_agents::Vector;
 
 use crate::delay_gain::DelayGain;
 use crate::packet::{PacketError, PayloadKind, WavePacket, MAX_DIM};
+use crate::playout::{Playout, Sample, MAX_PLAYOUT_DEPTH};
 use crate::reconstruction::{Reconstruct, ReconstructInput, ReconstructionKind, Reconstructor};
 use crate::scattering::{CouplingSolve, Scattering};
 use crate::side::Side;
@@ -19,6 +20,8 @@ pub enum EdgeConfigError {
     Period(f64),
     #[error("steps_per_packet must be >= 1, got {0}")]
     StepsPerPacket(u32),
+    #[error("playout depth must be <= {MAX_PLAYOUT_DEPTH}, got {0}")]
+    PlayoutDepth(u32),
     #[error("r_star[{index}] must be finite, got {value}")]
     Offset { index: usize, value: f64 },
 }
@@ -71,13 +74,6 @@ pub struct EdgeStep<const L: usize> {
     pub packet: Option<WavePacket>,
 }
 
-#[derive(Clone, Copy, Debug)]
-struct Pending {
-    seq: u64,
-    t_send_s: f64,
-    wave: [f64; MAX_DIM],
-}
-
 /// One side of an r-PBC edge with coupling `P` (e.g. [`coop_agents::potentials::Quadratic`] or
 /// [`crate::Coupling`]).
 ///
@@ -98,8 +94,7 @@ pub struct RpbcEdgeSide<const L: usize, P: CouplingSolve<L>> {
     reconstruction: Reconstructor<L>,
     delay_gain: Option<DelayGain>,
     // Receive state (2.1).
-    last_seq: Option<u64>,
-    pending: Option<Pending>,
+    playout: Playout,
     stats: ReceiveStats,
     // The wave in use for the current rate-transition block.
     s_hat: Vector<L>,
@@ -149,8 +144,7 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
             steps_per_packet: 1,
             reconstruction: Reconstructor::new(reconstruction),
             delay_gain: None,
-            last_seq: None,
-            pending: None,
+            playout: Playout::new(0),
             stats: ReceiveStats::default(),
             s_hat: Vector::<L>::zeros(),
             fresh_in_block: false,
@@ -173,6 +167,17 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
         Ok(self)
     }
 
+    /// Use a playout (jitter) buffer of `depth` samples instead of "newest wins" (see
+    /// [`crate::playout`]): absorbs delay jitter of up to `depth` network samples without
+    /// reconstruction, adding at most that much latency. `depth <= MAX_PLAYOUT_DEPTH`.
+    pub fn with_playout_depth(mut self, depth: u32) -> Result<Self, EdgeConfigError> {
+        if depth > MAX_PLAYOUT_DEPTH {
+            return Err(EdgeConfigError::PlayoutDepth(depth));
+        }
+        self.playout = Playout::new(depth);
+        Ok(self)
+    }
+
     /// Apply the delay gain `sqrt(1 - dT/dt)` of paper Remark 1 (ref. 30) to fresh waves,
     /// estimated from the send stamps (see [`DelayGain`]).
     pub fn with_delay_gain(mut self, gain: DelayGain) -> Self {
@@ -185,6 +190,7 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
     pub fn with_receiver_config(mut self, config: &crate::config::ReceiverConfig) -> Self {
         self.reconstruction = Reconstructor::new(config.reconstruction);
         self.delay_gain = config.delay_gain();
+        self.playout = Playout::new(config.playout_depth);
         self
     }
 
@@ -210,7 +216,7 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
     }
     /// The sequence number of the last packet used, if any.
     pub fn last_seq(&self) -> Option<u64> {
-        self.last_seq
+        self.playout.last_seq()
     }
     /// The network sample period (s).
     pub fn network_period_s(&self) -> f64 {
@@ -229,20 +235,11 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
             return;
         }
         self.stats.energy_known_j = self.stats.energy_known_j.max(packet.energy_sent_j);
-        let newer_than_used = self.last_seq.is_none_or(|last| packet.seq > last);
-        let newer_than_pending = self.pending.is_none_or(|p| packet.seq > p.seq);
-        if newer_than_used && newer_than_pending {
-            if self.pending.is_some() {
-                self.stats.packets_late += 1;
-            }
-            self.pending = Some(Pending {
-                seq: packet.seq,
-                t_send_s: packet.t_send_s,
-                wave: packet.wave,
-            });
-        } else {
-            self.stats.packets_late += 1;
-        }
+        self.stats.packets_late += self.playout.offer(Sample {
+            seq: packet.seq,
+            t_send_s: packet.t_send_s,
+            wave: packet.wave,
+        });
     }
 
     /// Control step `k` at local time `t_s` (s) with local output `r_i` (eq. 28).
@@ -332,8 +329,9 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
 
     /// Network tick: take the pending packet (if any), reconstruct, and fix `s_hat` for the block.
     fn start_block(&mut self, t_s: f64, r_i: &Vector<L>, ts_net: f64) {
-        let fresh = self.pending.take().map(|p| {
-            self.last_seq = Some(p.seq);
+        let (sample, dropped) = self.playout.take();
+        self.stats.packets_late += dropped;
+        let fresh = sample.map(|p| {
             self.stats.packets_used += 1;
             let gain = match self.delay_gain.as_mut() {
                 Some(g) => g.update(p.t_send_s, t_s),

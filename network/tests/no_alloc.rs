@@ -97,6 +97,7 @@ fn per_step_path_does_not_allocate() {
                 reconstruction: kind,
                 delay_gain: true,
                 delay_gain_max: None,
+                playout_depth: 3,
             };
             let mut i = RpbcEdgeSide::new(Side::I, 1, 0, st, coupling, V2::zeros(), TS, kind)
                 .unwrap()

@@ -73,10 +73,13 @@ fn link_config() -> impl Strategy<Value = LinkConfig> {
         })
 }
 
-fn receiver(kind: ReconstructionKind, gain: bool) -> RpbcEdgeSide<2, Quadratic<2>> {
+fn receiver(kind: ReconstructionKind, gain: bool, playout: u32) -> RpbcEdgeSide<2, Quadratic<2>> {
     let q = Quadratic::new(V2::new(6.0, 6.0));
     let st = Scattering::new(V2::new(6.0, 6.0)).unwrap();
-    let side = RpbcEdgeSide::new(Side::J, 2, 0, st, q, V2::zeros(), TS, kind).unwrap();
+    let side = RpbcEdgeSide::new(Side::J, 2, 0, st, q, V2::zeros(), TS, kind)
+        .unwrap()
+        .with_playout_depth(playout)
+        .unwrap();
     if gain {
         // A gain above 1 can amplify a fresh wave: only the energy budget clamps that.
         let cap = if kind == ReconstructionKind::EnergyBudget {
@@ -99,9 +102,10 @@ fn one_way_margin(
     wave_seed: u64,
     scale: f64,
     steps: u64,
+    playout: u32,
 ) -> f64 {
     let mut link = config.build(TS, Path::new(".")).unwrap();
-    let mut rx = receiver(kind, gain);
+    let mut rx = receiver(kind, gain, playout);
     let mut rng = ChaCha8Rng::seed_from_u64(wave_seed);
     let mut sent_j = 0.0;
     let mut margin = f64::INFINITY;
@@ -140,11 +144,17 @@ fn two_sided_min_ech(
     amp: f64,
     seed: u64,
     steps: u64,
+    playout: u32,
 ) -> (f64, LinkLedger, LinkLedger) {
     let st = Scattering::new(b).unwrap();
     let q = Quadratic::new(gain);
-    let mut i = RpbcEdgeSide::new(Side::I, 1, 0, st, q, V2::zeros(), TS, kind).unwrap();
-    let mut j = RpbcEdgeSide::new(Side::J, 2, 0, st, q, V2::zeros(), TS, kind).unwrap();
+    let side = |s: Side, id| {
+        RpbcEdgeSide::new(s, id, 0, st, q, V2::zeros(), TS, kind)
+            .unwrap()
+            .with_playout_depth(playout)
+            .unwrap()
+    };
+    let (mut i, mut j) = (side(Side::I, 1), side(Side::J, 2));
     let mut l_ij = ij.build(TS, Path::new(".")).unwrap();
     let mut l_ji = ji.build(TS, Path::new(".")).unwrap();
     let mut ledger = ChannelLedger::new();
@@ -185,9 +195,9 @@ proptest! {
     #[test]
     fn zero_fill_and_energy_budget_never_deliver_more_than_sent(
         config in link_config(), kind in passive_kind(), gain in any::<bool>(),
-        wave_seed in any::<u64>(), scale in 0.01..100.0f64,
+        wave_seed in any::<u64>(), scale in 0.01..100.0f64, playout in 0u32..5,
     ) {
-        let margin = one_way_margin(&config, kind, gain, wave_seed, scale, 80);
+        let margin = one_way_margin(&config, kind, gain, wave_seed, scale, 80, playout);
         prop_assert!(margin >= -1e-12 * (1.0 + scale * scale), "{kind:?}: E_used exceeded E_sent by {}", -margin);
     }
 }
@@ -199,9 +209,9 @@ proptest! {
     fn two_sided_channel_energy_never_negative(
         ij in link_config(), ji in link_config(), kind in passive_kind(),
         b in (0.2..20.0f64, 0.2..20.0f64), gain in (0.5..10.0f64, 0.5..10.0f64),
-        amp in 0.001..0.5f64, seed in any::<u64>(),
+        amp in 0.001..0.5f64, seed in any::<u64>(), playout in 0u32..5,
     ) {
-        let (min_ech, to_j, to_i) = two_sided_min_ech(&ij, &ji, kind, V2::new(b.0, b.1), V2::new(gain.0, gain.1), amp, seed, 60);
+        let (min_ech, to_j, to_i) = two_sided_min_ech(&ij, &ji, kind, V2::new(b.0, b.1), V2::new(gain.0, gain.1), amp, seed, 60, playout);
         prop_assert!(min_ech >= -1e-12, "{kind:?}: E_ch reached {min_ech}");
         prop_assert!(to_j.stored_j() >= -1e-12 && to_i.stored_j() >= -1e-12);
     }
@@ -223,7 +233,7 @@ fn wvm_matched_without_loss_can_create_energy() {
     };
     let ji = LinkConfig::default();
     let g = V2::new(0.5, 0.5);
-    let run = |kind| two_sided_min_ech(&ij, &ji, kind, g, g, 0.001, 14345737967928163221, 60).0;
+    let run = |kind| two_sided_min_ech(&ij, &ji, kind, g, g, 0.001, 14345737967928163221, 60, 0).0;
     let wvm = run(ReconstructionKind::Wvm);
     assert!(wvm < -1e-10, "WVM min E_ch {wvm}");
     assert!(run(ReconstructionKind::EnergyBudget) >= -1e-12);
@@ -249,7 +259,8 @@ fn wvm_with_mismatched_impedance_can_create_energy() {
     let ji = ge(0.1979376014727256, 3417538247950360374);
     let b = V2::new(5.977408853993592, 0.2);
     let gain = V2::new(5.548934471547891, 0.5);
-    let run = |kind| two_sided_min_ech(&ij, &ji, kind, b, gain, 0.001, 16530236864489811427, 60).0;
+    let run =
+        |kind| two_sided_min_ech(&ij, &ji, kind, b, gain, 0.001, 16530236864489811427, 60, 0).0;
     let wvm = run(ReconstructionKind::Wvm);
     assert!(wvm < -1e-9, "WVM min E_ch {wvm}");
     assert!(run(ReconstructionKind::EnergyBudget) >= -1e-12);
@@ -275,6 +286,7 @@ fn hold_last_sample_is_caught_by_the_check() {
             wave_seed,
             1.0,
             300,
+            0,
         ));
     }
     assert!(worst < -1e-3, "HLS should overdraw, margin {worst}");
@@ -284,7 +296,7 @@ fn hold_last_sample_is_caught_by_the_check() {
         ReconstructionKind::EnergyBudget,
     ] {
         for wave_seed in 0..20 {
-            assert!(one_way_margin(&lossy, kind, false, wave_seed, 1.0, 300) >= -1e-12);
+            assert!(one_way_margin(&lossy, kind, false, wave_seed, 1.0, 300, 0) >= -1e-12);
         }
     }
     // Two-sided (App. A.3 case): short delay, 90 % one-way loss -> E_ch < 0 under HLS.
@@ -310,6 +322,7 @@ fn hold_last_sample_is_caught_by_the_check() {
                 0.3,
                 seed,
                 300,
+                0,
             )
             .0
         })
@@ -326,6 +339,7 @@ fn hold_last_sample_is_caught_by_the_check() {
                 0.3,
                 seed,
                 300,
+                0,
             )
             .0
         })
