@@ -18,7 +18,7 @@ fn run(
     kind: ReconstructionKind,
     loss_p: f64,
     delay_gain: bool,
-    playout_depth: u32,
+    playout_delay_s: Option<f64>,
 ) -> (f64, f64, u64) {
     let (ts, lambda, gamma) = (0.01, 1.0, 3.0);
     let a = V2::new(6.0, 6.0);
@@ -27,7 +27,8 @@ fn run(
         reconstruction: kind,
         delay_gain,
         delay_gain_max: None,
-        playout_depth,
+        playout_depth: 0,
+        playout_delay_s,
     };
     let side = |s: Side, id| {
         RpbcEdgeSide::new(s, id, 0, st, Quadratic::new(a), V2::zeros(), ts, kind)
@@ -89,12 +90,12 @@ fn run(
 
 fn main() {
     for (loss, gain, depth) in [
-        (0.0, false, 0),
-        (0.0, false, 4),
-        (0.05, false, 0),
-        (0.05, false, 4),
-        (0.05, true, 4),
-        (0.3, false, 4),
+        (0.0, false, None),
+        (0.0, false, Some(1.0)),
+        (0.05, false, None),
+        (0.05, false, Some(1.0)),
+        (0.05, true, None),
+        (0.3, false, Some(1.0)),
     ] {
         for kind in [
             ReconstructionKind::ZeroFill,
@@ -104,7 +105,7 @@ fn main() {
         ] {
             let (min_ech, err, recon) = run(kind, loss, gain, depth);
             println!(
-                "loss {loss:.2} gain {gain:5} playout {depth} {:>16}: min E_ch {min_ech:+.3e} J, |z1 - z2|(end) {err:.2e} m, reconstructed samples {recon}",
+                "loss {loss:.2} gain {gain:5} playout {depth:?} {:>16}: min E_ch {min_ech:+.3e} J, |z1 - z2|(end) {err:.2e} m, reconstructed samples {recon}",
                 format!("{kind:?}")
             );
         }

@@ -309,10 +309,23 @@ pub struct ReceiverConfig {
     /// Playout (jitter) buffer depth in network samples; 0 (default) is "newest wins" (2.1).
     #[serde(default)]
     pub playout_depth: u32,
+    /// Fixed playout delay (s): use each sample at `t_send + playout_delay_s` (overrides
+    /// `playout_depth`). Choose >= the largest transport delay to remove reconstruction.
+    #[serde(default)]
+    pub playout_delay_s: Option<f64>,
 }
 
 impl ReceiverConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
+        if let Some(d) = self.playout_delay_s {
+            if !(d.is_finite() && (0.0..=60.0).contains(&d)) {
+                return Err(invalid(
+                    "playout_delay_s",
+                    d,
+                    "must be finite and in [0, 60]",
+                ));
+            }
+        }
         if self.playout_depth > crate::playout::MAX_PLAYOUT_DEPTH {
             return Err(invalid(
                 "playout_depth",

@@ -46,10 +46,20 @@
 //! reordering, duplication and loss, and checked by proptest (`tests/passivity_random_network.rs`).
 //! The authors' WVM is not: counterexamples are kept as tests. Hold-last-sample fails and is kept
 //! only to show the checks catch it. See [`reconstruction`].
+//!
+//! ## Packet intake
+//!
+//! Default: newest packet wins (algorithms.md 2.1). Options on the receiving side:
+//! [`playout`] (in-order jitter buffer of a few samples) and [`fixed_playout`] (use each sample at
+//! `t_send + delay`, turning a varying delay below `delay` into a constant one). With the fixed
+//! playout at `T_max` the energy budget needs reconstruction only for lost packets and then
+//! converges like the undelayed loop (`examples/point_masses_delay.rs`: |z1 - z2| = 4e-7 m after
+//! 20 s at 30 % loss, against 5e-3 m without it), still provably passive.
 
 pub mod config;
 pub mod delay;
 pub mod delay_gain;
+pub mod fixed_playout;
 pub mod ida_edge;
 pub mod ledger;
 pub mod link;

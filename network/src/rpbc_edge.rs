@@ -5,6 +5,7 @@
 use coop_agents::Vector;
 
 use crate::delay_gain::DelayGain;
+use crate::fixed_playout::FixedPlayout;
 use crate::packet::{PacketError, PayloadKind, WavePacket, MAX_DIM};
 use crate::playout::{Playout, Sample, MAX_PLAYOUT_DEPTH};
 use crate::reconstruction::{Reconstruct, ReconstructInput, ReconstructionKind, Reconstructor};
@@ -20,6 +21,8 @@ pub enum EdgeConfigError {
     Period(f64),
     #[error("steps_per_packet must be >= 1, got {0}")]
     StepsPerPacket(u32),
+    #[error("playout delay must be finite and in [0, 60] s, got {0}")]
+    PlayoutDelay(f64),
     #[error("playout depth must be <= {MAX_PLAYOUT_DEPTH}, got {0}")]
     PlayoutDepth(u32),
     #[error("r_star[{index}] must be finite, got {value}")]
@@ -95,6 +98,7 @@ pub struct RpbcEdgeSide<const L: usize, P: CouplingSolve<L>> {
     delay_gain: Option<DelayGain>,
     // Receive state (2.1).
     playout: Playout,
+    fixed_playout: Option<FixedPlayout>,
     stats: ReceiveStats,
     // The wave in use for the current rate-transition block.
     s_hat: Vector<L>,
@@ -145,6 +149,7 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
             reconstruction: Reconstructor::new(reconstruction),
             delay_gain: None,
             playout: Playout::new(0),
+            fixed_playout: None,
             stats: ReceiveStats::default(),
             s_hat: Vector::<L>::zeros(),
             fresh_in_block: false,
@@ -178,6 +183,17 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
         Ok(self)
     }
 
+    /// Use each sample at `t_send + delay_s` (see [`crate::fixed_playout`]): a varying delay
+    /// below `delay_s` becomes the constant `delay_s`, so no reconstruction is needed except for
+    /// losses. Needs sender and receiver clocks on one time base. Replaces the playout depth.
+    pub fn with_playout_delay(mut self, delay_s: f64) -> Result<Self, EdgeConfigError> {
+        if !(delay_s.is_finite() && (0.0..=60.0).contains(&delay_s)) {
+            return Err(EdgeConfigError::PlayoutDelay(delay_s));
+        }
+        self.fixed_playout = Some(FixedPlayout::new(delay_s, self.network_period_s()));
+        Ok(self)
+    }
+
     /// Apply the delay gain `sqrt(1 - dT/dt)` of paper Remark 1 (ref. 30) to fresh waves,
     /// estimated from the send stamps (see [`DelayGain`]).
     pub fn with_delay_gain(mut self, gain: DelayGain) -> Self {
@@ -191,6 +207,9 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
         self.reconstruction = Reconstructor::new(config.reconstruction);
         self.delay_gain = config.delay_gain();
         self.playout = Playout::new(config.playout_depth);
+        self.fixed_playout = config
+            .playout_delay_s
+            .map(|d| FixedPlayout::new(d, self.network_period_s()));
         self
     }
 
@@ -216,7 +235,10 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
     }
     /// The sequence number of the last packet used, if any.
     pub fn last_seq(&self) -> Option<u64> {
-        self.playout.last_seq()
+        match &self.fixed_playout {
+            Some(f) => f.last_seq(),
+            None => self.playout.last_seq(),
+        }
     }
     /// The network sample period (s).
     pub fn network_period_s(&self) -> f64 {
@@ -235,11 +257,15 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
             return;
         }
         self.stats.energy_known_j = self.stats.energy_known_j.max(packet.energy_sent_j);
-        self.stats.packets_late += self.playout.offer(Sample {
+        let sample = Sample {
             seq: packet.seq,
             t_send_s: packet.t_send_s,
             wave: packet.wave,
-        });
+        };
+        self.stats.packets_late += match self.fixed_playout.as_mut() {
+            Some(f) => f.offer(sample),
+            None => self.playout.offer(sample),
+        };
     }
 
     /// Control step `k` at local time `t_s` (s) with local output `r_i` (eq. 28).
@@ -329,7 +355,10 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
 
     /// Network tick: take the pending packet (if any), reconstruct, and fix `s_hat` for the block.
     fn start_block(&mut self, t_s: f64, r_i: &Vector<L>, ts_net: f64) {
-        let (sample, dropped) = self.playout.take();
+        let (sample, dropped) = match self.fixed_playout.as_mut() {
+            Some(f) => f.take(t_s),
+            None => self.playout.take(),
+        };
         self.stats.packets_late += dropped;
         let fresh = sample.map(|p| {
             self.stats.packets_used += 1;

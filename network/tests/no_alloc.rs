@@ -98,6 +98,7 @@ fn per_step_path_does_not_allocate() {
                 delay_gain: true,
                 delay_gain_max: None,
                 playout_depth: 3,
+                playout_delay_s: None,
             };
             let mut i = RpbcEdgeSide::new(Side::I, 1, 0, st, coupling, V2::zeros(), TS, kind)
                 .unwrap()
@@ -106,6 +107,8 @@ fn per_step_path_does_not_allocate() {
                 .unwrap()
                 .with_receiver_config(&rx)
                 .with_rate_transition(5)
+                .unwrap()
+                .with_playout_delay(0.1)
                 .unwrap();
             let mut ij = link_config.build(TS, Path::new(".")).unwrap();
             let mut ji = link_config.build(TS, Path::new(".")).unwrap();

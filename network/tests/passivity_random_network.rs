@@ -73,13 +73,21 @@ fn link_config() -> impl Strategy<Value = LinkConfig> {
         })
 }
 
+/// Packet intake: 0 newest wins (2.1), 1..=3 a playout buffer of that depth, 4 a fixed
+/// playout delay of 0.15 s.
+fn with_intake(side: RpbcEdgeSide<2, Quadratic<2>>, playout: u32) -> RpbcEdgeSide<2, Quadratic<2>> {
+    if playout == 4 {
+        side.with_playout_delay(0.15).unwrap()
+    } else {
+        side.with_playout_depth(playout).unwrap()
+    }
+}
+
 fn receiver(kind: ReconstructionKind, gain: bool, playout: u32) -> RpbcEdgeSide<2, Quadratic<2>> {
     let q = Quadratic::new(V2::new(6.0, 6.0));
     let st = Scattering::new(V2::new(6.0, 6.0)).unwrap();
-    let side = RpbcEdgeSide::new(Side::J, 2, 0, st, q, V2::zeros(), TS, kind)
-        .unwrap()
-        .with_playout_depth(playout)
-        .unwrap();
+    let side = RpbcEdgeSide::new(Side::J, 2, 0, st, q, V2::zeros(), TS, kind).unwrap();
+    let side = with_intake(side, playout);
     if gain {
         // A gain above 1 can amplify a fresh wave: only the energy budget clamps that.
         let cap = if kind == ReconstructionKind::EnergyBudget {
@@ -149,10 +157,10 @@ fn two_sided_min_ech(
     let st = Scattering::new(b).unwrap();
     let q = Quadratic::new(gain);
     let side = |s: Side, id| {
-        RpbcEdgeSide::new(s, id, 0, st, q, V2::zeros(), TS, kind)
-            .unwrap()
-            .with_playout_depth(playout)
-            .unwrap()
+        with_intake(
+            RpbcEdgeSide::new(s, id, 0, st, q, V2::zeros(), TS, kind).unwrap(),
+            playout,
+        )
     };
     let (mut i, mut j) = (side(Side::I, 1), side(Side::J, 2));
     let mut l_ij = ij.build(TS, Path::new(".")).unwrap();
