@@ -306,10 +306,33 @@ pub struct ReceiverConfig {
     /// Cap on that gain (default 1: attenuate only, see [`DelayGain`]).
     #[serde(default)]
     pub delay_gain_max: Option<f64>,
+    /// Playout (jitter) buffer depth in network samples; 0 (default) is "newest wins" (2.1).
+    #[serde(default)]
+    pub playout_depth: u32,
+    /// Fixed playout delay (s): use each sample at `t_send + playout_delay_s` (overrides
+    /// `playout_depth`). Choose >= the largest transport delay to remove reconstruction.
+    #[serde(default)]
+    pub playout_delay_s: Option<f64>,
 }
 
 impl ReceiverConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
+        if let Some(d) = self.playout_delay_s {
+            if !(d.is_finite() && (0.0..=60.0).contains(&d)) {
+                return Err(invalid(
+                    "playout_delay_s",
+                    d,
+                    "must be finite and in [0, 60]",
+                ));
+            }
+        }
+        if self.playout_depth > crate::playout::MAX_PLAYOUT_DEPTH {
+            return Err(invalid(
+                "playout_depth",
+                self.playout_depth,
+                "must be <= 15",
+            ));
+        }
         if let Some(g) = self.delay_gain_max {
             if !(g.is_finite() && g >= 1.0) {
                 return Err(invalid("delay_gain_max", g, "must be finite and >= 1"));
@@ -376,6 +399,21 @@ delay_gain = true"#,
                 loss_bad: 1.0
             }
         );
+    }
+
+    #[test]
+    fn trace_config_reads_a_relative_csv() {
+        let dir = std::env::temp_dir().join(format!("coop-network-trace-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("d.csv"), "time_s,delay_s\n0,0.2\n10,0.4\n").unwrap();
+        let c = parse(r#"delay = { kind = "trace", path = "d.csv" }"#).unwrap();
+        let mut link = c.build(0.01, &dir).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        let p = crate::WavePacket::new(crate::PayloadKind::Wave, 0, 0, 0, 5.0, &[1.0], 0.0);
+        link.send(&p, 5.0);
+        assert!((link.current_delay_s() - 0.3).abs() < 1e-12);
+        assert_eq!(link.deliver_due(5.29, |_| ()), 0);
+        assert_eq!(link.deliver_due(5.3, |_| ()), 1);
     }
 
     #[test]

@@ -8,7 +8,7 @@
 //! |---|---|---|
 //! | [`ZeroFill`] | `s_hat = 0` | **yes, proven**: each sent sample is used at most once, gaps carry no energy (2.2) |
 //! | [`EnergyBudget`] (EBR, default) | hold the last wave, scaled so the energy released never exceeds the sender's cumulative energy carried in the packets | **yes, proven**: `E_used <= E_known <= E_sent` by construction, for any delay, T' (even > 1), reordering, duplication, loss (2.4) |
-//! | [`Wvm`] (the authors') | hold, magnitude limited by the wave this side would send (`|s_hat| <= |s_out|` per entry) | **not proven** globally (2.3 caveat); never failed in tests |
+//! | [`Wvm`] (the authors') | hold, magnitude limited by the wave this side would send (`|s_hat| <= |s_out|` per entry) | **no**: only a per-port, per-sample bound. Proptest found runs where E_ch < 0, even with matched impedance and no loss (reordering alone): a hold is paid for by an outgoing wave that the other side also consumes (tests `wvm_*_can_create_energy`) |
 //! | [`HoldLastSample`] | reuse the last wave | **no**: it can release energy that was never sent; kept only to show the checks catch it |
 
 use coop_agents::Vector;
@@ -158,7 +158,11 @@ impl<const L: usize> Reconstruct<L> for EnergyBudget<L> {
         let candidate = self.buffer;
         let budget_j = (input.energy_known_j - input.energy_used_j).max(0.0);
         let want_j = 0.5 * input.ts_s * candidate.norm_squared();
-        if want_j <= budget_j {
+        // `E_known - E_used` cancels two long sums: a fresh wave that exactly matches its own
+        // energy can come out an ulp over. Rounding slack of a few ulps of E_known keeps the
+        // strategy transparent when nothing is missing (E_ch error <= 1e-15 E_known per sample).
+        let slack_j = 4.0 * f64::EPSILON * input.energy_known_j;
+        if want_j <= budget_j + slack_j {
             candidate
         } else {
             // Scale by a hair under sqrt(budget/want) so rounding can never overdraw the budget.

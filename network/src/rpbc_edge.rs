@@ -5,7 +5,9 @@
 use coop_agents::Vector;
 
 use crate::delay_gain::DelayGain;
+use crate::fixed_playout::FixedPlayout;
 use crate::packet::{PacketError, PayloadKind, WavePacket, MAX_DIM};
+use crate::playout::{Playout, Sample, MAX_PLAYOUT_DEPTH};
 use crate::reconstruction::{Reconstruct, ReconstructInput, ReconstructionKind, Reconstructor};
 use crate::scattering::{CouplingSolve, Scattering};
 use crate::side::Side;
@@ -19,6 +21,10 @@ pub enum EdgeConfigError {
     Period(f64),
     #[error("steps_per_packet must be >= 1, got {0}")]
     StepsPerPacket(u32),
+    #[error("playout delay must be finite and in [0, 60] s, got {0}")]
+    PlayoutDelay(f64),
+    #[error("playout depth must be <= {MAX_PLAYOUT_DEPTH}, got {0}")]
+    PlayoutDepth(u32),
     #[error("r_star[{index}] must be finite, got {value}")]
     Offset { index: usize, value: f64 },
 }
@@ -42,6 +48,12 @@ pub struct ReceiveStats {
     pub energy_known_j: f64,
     /// `E_used = sum Ts/2 |s_hat|^2`, the energy drawn from the channel (J).
     pub energy_used_j: f64,
+    /// Fresh waves the strategy did not use as received (energy budget clipping them).
+    pub fresh_limited: u64,
+    /// Steps whose local output `r_i` (or loop solution) was not finite: the force was set to 0.
+    pub steps_nonfinite: u64,
+    /// Steps where the coupling loop did not converge (waves still exact, force approximate).
+    pub steps_not_converged: u64,
 }
 
 /// What one control step of an edge side produces.
@@ -65,13 +77,6 @@ pub struct EdgeStep<const L: usize> {
     pub packet: Option<WavePacket>,
 }
 
-#[derive(Clone, Copy, Debug)]
-struct Pending {
-    seq: u64,
-    t_send_s: f64,
-    wave: [f64; MAX_DIM],
-}
-
 /// One side of an r-PBC edge with coupling `P` (e.g. [`coop_agents::potentials::Quadratic`] or
 /// [`crate::Coupling`]).
 ///
@@ -92,8 +97,8 @@ pub struct RpbcEdgeSide<const L: usize, P: CouplingSolve<L>> {
     reconstruction: Reconstructor<L>,
     delay_gain: Option<DelayGain>,
     // Receive state (2.1).
-    last_seq: Option<u64>,
-    pending: Option<Pending>,
+    playout: Playout,
+    fixed_playout: Option<FixedPlayout>,
     stats: ReceiveStats,
     // The wave in use for the current rate-transition block.
     s_hat: Vector<L>,
@@ -143,8 +148,8 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
             steps_per_packet: 1,
             reconstruction: Reconstructor::new(reconstruction),
             delay_gain: None,
-            last_seq: None,
-            pending: None,
+            playout: Playout::new(0),
+            fixed_playout: None,
             stats: ReceiveStats::default(),
             s_hat: Vector::<L>::zeros(),
             fresh_in_block: false,
@@ -167,7 +172,29 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
         Ok(self)
     }
 
-    /// Apply the delay gain `sqrt(1 - dT/dt)` of paper Remark 1 (ref. [30]) to fresh waves,
+    /// Use a playout (jitter) buffer of `depth` samples instead of "newest wins" (see
+    /// [`crate::playout`]): absorbs delay jitter of up to `depth` network samples without
+    /// reconstruction, adding at most that much latency. `depth <= MAX_PLAYOUT_DEPTH`.
+    pub fn with_playout_depth(mut self, depth: u32) -> Result<Self, EdgeConfigError> {
+        if depth > MAX_PLAYOUT_DEPTH {
+            return Err(EdgeConfigError::PlayoutDepth(depth));
+        }
+        self.playout = Playout::new(depth);
+        Ok(self)
+    }
+
+    /// Use each sample at `t_send + delay_s` (see [`crate::fixed_playout`]): a varying delay
+    /// below `delay_s` becomes the constant `delay_s`, so no reconstruction is needed except for
+    /// losses. Needs sender and receiver clocks on one time base. Replaces the playout depth.
+    pub fn with_playout_delay(mut self, delay_s: f64) -> Result<Self, EdgeConfigError> {
+        if !(delay_s.is_finite() && (0.0..=60.0).contains(&delay_s)) {
+            return Err(EdgeConfigError::PlayoutDelay(delay_s));
+        }
+        self.fixed_playout = Some(FixedPlayout::new(delay_s, self.network_period_s()));
+        Ok(self)
+    }
+
+    /// Apply the delay gain `sqrt(1 - dT/dt)` of paper Remark 1 (ref. 30) to fresh waves,
     /// estimated from the send stamps (see [`DelayGain`]).
     pub fn with_delay_gain(mut self, gain: DelayGain) -> Self {
         self.delay_gain = Some(gain);
@@ -179,6 +206,10 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
     pub fn with_receiver_config(mut self, config: &crate::config::ReceiverConfig) -> Self {
         self.reconstruction = Reconstructor::new(config.reconstruction);
         self.delay_gain = config.delay_gain();
+        self.playout = Playout::new(config.playout_depth);
+        self.fixed_playout = config
+            .playout_delay_s
+            .map(|d| FixedPlayout::new(d, self.network_period_s()));
         self
     }
 
@@ -204,7 +235,10 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
     }
     /// The sequence number of the last packet used, if any.
     pub fn last_seq(&self) -> Option<u64> {
-        self.last_seq
+        match &self.fixed_playout {
+            Some(f) => f.last_seq(),
+            None => self.playout.last_seq(),
+        }
     }
     /// The network sample period (s).
     pub fn network_period_s(&self) -> f64 {
@@ -223,20 +257,15 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
             return;
         }
         self.stats.energy_known_j = self.stats.energy_known_j.max(packet.energy_sent_j);
-        let newer_than_used = self.last_seq.is_none_or(|last| packet.seq > last);
-        let newer_than_pending = self.pending.is_none_or(|p| packet.seq > p.seq);
-        if newer_than_used && newer_than_pending {
-            if self.pending.is_some() {
-                self.stats.packets_late += 1;
-            }
-            self.pending = Some(Pending {
-                seq: packet.seq,
-                t_send_s: packet.t_send_s,
-                wave: packet.wave,
-            });
-        } else {
-            self.stats.packets_late += 1;
-        }
+        let sample = Sample {
+            seq: packet.seq,
+            t_send_s: packet.t_send_s,
+            wave: packet.wave,
+        };
+        self.stats.packets_late += match self.fixed_playout.as_mut() {
+            Some(f) => f.offer(sample),
+            None => self.playout.offer(sample),
+        };
     }
 
     /// Control step `k` at local time `t_s` (s) with local output `r_i` (eq. 28).
@@ -255,7 +284,34 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
             &self.r_star,
             self.warm_start.as_ref(),
         );
-        self.warm_start = Some(solution.r_hat);
+        let finite = solution
+            .tau
+            .iter()
+            .chain(solution.s_out.iter())
+            .chain(solution.r_virtual.iter())
+            .all(|v| v.is_finite());
+        let solution = if finite {
+            self.warm_start = Some(solution.r_hat);
+            if !solution.converged {
+                self.stats.steps_not_converged += 1;
+            }
+            solution
+        } else {
+            // Never a NaN into a torque: zero force, with the port still consistent with s_hat
+            // (r from the wave, so the power identity and passivity hold).
+            self.stats.steps_nonfinite += 1;
+            self.warm_start = None;
+            let tau = Vector::<L>::zeros();
+            let r_virtual = self.scattering.virtual_output(self.side, &self.s_hat, &tau);
+            crate::scattering::LoopSolution {
+                tau,
+                r_virtual,
+                s_out: self.scattering.outgoing(self.side, &tau, &r_virtual),
+                r_hat: r_virtual,
+                iterations: 0,
+                converged: false,
+            }
+        };
         let s_out = solution.s_out;
         let power_in_w = 0.5 * (s_out.norm_squared() - self.s_hat.norm_squared());
         self.sum_out += s_out;
@@ -299,8 +355,12 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
 
     /// Network tick: take the pending packet (if any), reconstruct, and fix `s_hat` for the block.
     fn start_block(&mut self, t_s: f64, r_i: &Vector<L>, ts_net: f64) {
-        let fresh = self.pending.take().map(|p| {
-            self.last_seq = Some(p.seq);
+        let (sample, dropped) = match self.fixed_playout.as_mut() {
+            Some(f) => f.take(t_s),
+            None => self.playout.take(),
+        };
+        self.stats.packets_late += dropped;
+        let fresh = sample.map(|p| {
             self.stats.packets_used += 1;
             let gain = match self.delay_gain.as_mut() {
                 Some(g) => g.update(p.t_send_s, t_s),
@@ -331,6 +391,9 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
                 .s_out
         };
         let s_hat = self.reconstruction.reconstruct(&input, &mut outgoing_if);
+        if fresh.is_some_and(|f| f != s_hat) {
+            self.stats.fresh_limited += 1;
+        }
         // A non-finite wave must never reach a torque: fall back to zero (passive).
         self.s_hat = if s_hat.iter().all(|v| v.is_finite()) {
             s_hat
