@@ -139,6 +139,14 @@ impl EmulatorView {
         let s = lock(&self.state);
         (s.exchanges, s.bad_packets)
     }
+    /// Change the radio loss probability (clamped to 0..1) while running, e.g. to cut the radio.
+    pub fn set_radio_loss(&self, probability: f64) {
+        lock(&self.state).radio_loss = if probability.is_nan() {
+            1.0
+        } else {
+            probability.clamp(0.0, 1.0)
+        };
+    }
     /// Addresses of the emulated robots.
     pub fn addresses(&self) -> Vec<RobotAddress> {
         lock(&self.state)

@@ -179,6 +179,7 @@ struct Shared {
     last_error: Mutex<Option<String>>,
     pose_feed: Mutex<PoseFeedCounters>,
     shutdown_report: Mutex<Option<ShutdownReport>>,
+    pose_feed_addr: Option<SocketAddr>,
 }
 
 impl Shared {
@@ -359,6 +360,7 @@ impl Station {
             last_error: Mutex::new(None),
             pose_feed: Mutex::new(PoseFeedCounters::default()),
             shutdown_report: Mutex::new(None),
+            pose_feed_addr: feed.as_ref().and_then(|f| f.local_addr().ok()),
         });
         let description = transport.describe().to_string();
         let radio = RadioThread {
@@ -413,6 +415,11 @@ impl Station {
     /// Seconds since the station started (the backends' clock).
     pub fn now_s(&self) -> f64 {
         self.inner.shared.epoch.elapsed().as_secs_f64()
+    }
+
+    /// Where the external pose feed listens (resolves port 0), if configured.
+    pub fn pose_feed_addr(&self) -> Option<SocketAddr> {
+        self.inner.shared.pose_feed_addr
     }
 
     /// The configured watchdog timeout (ms).
