@@ -475,6 +475,28 @@ impl Station {
         }
     }
 
+    /// Stop the radio thread if this is the last handle (no backend or link alive): the final
+    /// zero round runs and its outcome is returned. Otherwise the handle is given back.
+    pub fn close(self) -> Result<ShutdownReport, Station> {
+        match Arc::try_unwrap(self.inner) {
+            Ok(inner) => {
+                let shared = inner.shared.clone();
+                drop(inner);
+                let report = shared
+                    .shutdown_report
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .clone();
+                Ok(report.unwrap_or(ShutdownReport {
+                    packets: 0,
+                    confirmed: Vec::new(),
+                    unconfirmed: Vec::new(),
+                }))
+            }
+            Err(inner) => Err(Station { inner }),
+        }
+    }
+
     /// The final zero round's outcome, once the radio thread has ended.
     pub fn shutdown_report(&self) -> Option<ShutdownReport> {
         self.inner
