@@ -203,6 +203,11 @@ impl Shared {
     }
 }
 
+/// Error path only (allocates).
+fn set_last_error(shared: &Shared, message: String) {
+    *shared.last_error.lock().unwrap_or_else(|e| e.into_inner()) = Some(message);
+}
+
 fn pack_speeds(left: WheelSpeed, right: WheelSpeed) -> u64 {
     left.to_byte() as u64 | (right.to_byte() as u64) << 8
 }
@@ -742,14 +747,21 @@ impl RadioThread {
             ]);
             Ok(())
         });
+        let before = self
+            .shared
+            .pose_feed
+            .try_lock()
+            .map(|c| c.refused())
+            .unwrap_or(0);
         if let Err(e) = result {
-            *self
-                .shared
-                .last_error
-                .lock()
-                .unwrap_or_else(|e| e.into_inner()) = Some(format!("pose feed: {e}"));
+            set_last_error(&self.shared, format!("pose feed: {e}"));
         }
         let counters = feed.counters();
+        if counters.refused() > before {
+            if let Some(e) = feed.last_error() {
+                set_last_error(&self.shared, format!("pose feed: {e}"));
+            }
+        }
         if let Ok(mut c) = self.shared.pose_feed.try_lock() {
             *c = counters;
         }

@@ -32,6 +32,10 @@ pub enum TransportError {
         rule = super::usb::UDEV_RULE
     )]
     PermissionDenied { detail: String },
+    #[error(
+        "cannot list USB devices ({detail}); no USB subsystem visible (a container without USB passthrough?)"
+    )]
+    NoUsb { detail: String },
     #[error("base station is busy (claimed by another program?): {detail}")]
     Busy { detail: String },
     #[error("base station {stage} timed out after {timeout_ms:.1} ms")]

@@ -78,9 +78,12 @@ fn map_transfer_error(stage: &'static str, e: TransferError, timeout: Duration) 
 impl UsbBaseStation {
     /// Open the first base station found by vendor/product id.
     pub fn open() -> Result<Self, TransportError> {
-        let devices = nusb::list_devices()
-            .wait()
-            .map_err(|e| map_open_error("list devices", e))?;
+        let devices = nusb::list_devices().wait().map_err(|e| match e.kind() {
+            nusb::ErrorKind::PermissionDenied => map_open_error("list devices", e),
+            _ => TransportError::NoUsb {
+                detail: e.to_string(),
+            },
+        })?;
         let info = devices
             .into_iter()
             .find(|d| d.vendor_id() == VENDOR_ID && d.product_id() == PRODUCT_ID)
