@@ -17,7 +17,9 @@ fn sigint_stops_every_robot_and_keeps_them_stopped() {
     let addrs: Vec<_> = emu.robots.iter().map(|r| r.0).collect();
     let emulator = EmulatedBaseStation::new(emu).unwrap();
     let view = emulator.view();
-    let station = Station::start(StationConfig::new(&addrs), Box::new(emulator)).unwrap();
+    let mut config = StationConfig::new(&addrs);
+    config.watchdog_timeout = Duration::from_millis(250);
+    let station = Station::start(config, Box::new(emulator)).unwrap();
     let mut robots: Vec<_> = addrs
         .iter()
         .map(|&a| {

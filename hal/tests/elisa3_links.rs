@@ -50,7 +50,11 @@ fn socket_link_carries_exact_packets_and_drives_a_robot() {
     let server = SocketServer::bind(&path).unwrap();
     let stop = Arc::new(AtomicBool::new(false));
     let stop2 = stop.clone();
-    let serving = std::thread::spawn(move || server.serve(&emulator, &stop2, |_| {}).unwrap());
+    let serving = std::thread::spawn(move || {
+        server
+            .serve(&emulator, || stop2.load(Ordering::Relaxed), |_| {})
+            .unwrap()
+    });
 
     // Raw exchange: one block to robot 3533, the reply has its status in block 0.
     let a = RobotAddress::new(3533).unwrap();
@@ -99,7 +103,7 @@ fn socket_link_carries_exact_packets_and_drives_a_robot() {
     }
     assert!(view.probe(a).unwrap().set_points.0.units() > 0);
     drop(robot);
-    let report = station.close().ok().unwrap();
+    let report = station.close().unwrap();
     assert_eq!(report.confirmed, vec![a]);
     assert_eq!(
         view.probe(a).unwrap().set_points,

@@ -244,17 +244,12 @@ fn arb_reply() -> impl Strategy<Value = ReplyBlock> {
         Just(ReplyBlock::NoAck),
         Just(ReplyBlock::AckEmpty),
         Just(ReplyBlock::Failed),
-        (i7.clone(), any::<u8>()).prop_map(|(proximity, flags)| ReplyBlock::Proximity(
-            ProximityGroup { proximity, flags }
-        )),
-        (
-            any::<i16>(),
-            i4.clone(),
-            any::<i16>(),
-            any::<i16>(),
-            any::<u8>()
-        )
-            .prop_map(|(p4, ground, ax, ay, tv)| {
+        (i7, any::<u8>()).prop_map(|(proximity, flags)| ReplyBlock::Proximity(ProximityGroup {
+            proximity,
+            flags
+        })),
+        (any::<i16>(), i4, any::<i16>(), any::<i16>(), any::<u8>()).prop_map(
+            |(p4, ground, ax, ay, tv)| {
                 ReplyBlock::Ground(GroundGroup {
                     proximity4: p4,
                     ground,
@@ -262,7 +257,8 @@ fn arb_reply() -> impl Strategy<Value = ReplyBlock> {
                     acc_y: ay,
                     tv_remote: tv,
                 })
-            }),
+            }
+        ),
         (i7, any::<u8>()).prop_map(|(ambient, selector)| ReplyBlock::Ambient(AmbientGroup {
             ambient,
             selector

@@ -32,7 +32,13 @@ struct Rig {
 }
 
 /// `n` emulated robots (noise-free odometry with the true wheel base), one backend each, active.
+/// Watchdog 250 ms so that scheduling stalls on a loaded machine do not trip it; the watchdog
+/// test uses [`rig_with_watchdog`] with the 50 ms default.
 fn rig(n: usize) -> Rig {
+    rig_with_watchdog(n, Duration::from_millis(250))
+}
+
+fn rig_with_watchdog(n: usize, watchdog: Duration) -> Rig {
     let mut emu = EmulatorConfig::line(n, FIRST);
     emu.sim.odometry_noise = 0.0;
     emu.sim.odometry_wheel_base_m = emu.sim.true_wheel_base_m;
@@ -40,8 +46,9 @@ fn rig(n: usize) -> Rig {
     let station_emulator = EmulatedBaseStation::new(emu).unwrap();
     let view = station_emulator.view();
     let addresses: Vec<RobotAddress> = starts.iter().map(|r| r.0).collect();
-    let station =
-        Station::start(StationConfig::new(&addresses), Box::new(station_emulator)).unwrap();
+    let mut config = StationConfig::new(&addresses);
+    config.watchdog_timeout = watchdog;
+    let station = Station::start(config, Box::new(station_emulator)).unwrap();
     let robots = starts
         .iter()
         .map(|&(a, pose)| {
@@ -122,7 +129,7 @@ fn point_follows_commanded_acceleration_through_the_station() {
 
 #[test]
 fn controller_silence_stops_every_robot() {
-    let mut rig = rig(6);
+    let mut rig = rig_with_watchdog(6, coop_hal::elisa3::station::DEFAULT_WATCHDOG_TIMEOUT);
     let tau = Vector::<2>::new(0.3, 0.0);
     drive(&mut rig.robots, tau, 20);
     let addresses: Vec<_> = rig.robots.iter().map(|r| r.address()).collect();
@@ -239,13 +246,12 @@ fn close_reports_which_robots_confirmed_the_zero() {
     let addrs: Vec<_> = robots.iter().map(|r| r.address()).collect();
     let station = station
         .close()
-        .err()
-        .expect("backends still hold the station");
+        .expect_err("backends still hold the station");
     let stats = station.stats();
     assert!(stats.exchanges > 0);
     assert_eq!(stats.nominal_robot_rate_hz, 125.0);
     drop(robots);
-    let report = station.close().ok().expect("last handle");
+    let report = station.close().expect("last handle");
     assert_eq!(report.confirmed, addrs);
     assert!(report.unconfirmed.is_empty());
     assert!(report.packets >= 2, "two groups");
@@ -258,7 +264,7 @@ fn close_reports_which_robots_confirmed_the_zero() {
         station, robots, ..
     } = dead;
     drop(robots);
-    let report = station.close().ok().unwrap();
+    let report = station.close().unwrap();
     assert_eq!(report.unconfirmed.len(), 2);
     assert_eq!(
         report.packets, 10,

@@ -16,7 +16,7 @@ use std::io::ErrorKind;
 use std::os::linux::net::SocketAddrExt;
 use std::os::unix::net::{SocketAddr, UnixDatagram};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::Duration;
 
 use super::command_packet::PACKET_LEN;
@@ -154,17 +154,18 @@ impl SocketServer {
         })
     }
 
-    /// Serve `station` until `stop` is set. `on_refused` is told about each refused datagram.
+    /// Serve `station` until `should_stop()` (polled at least every 50 ms) returns true.
+    /// `on_refused` is told about each refused datagram.
     pub fn serve(
         &self,
         station: &EmulatedBaseStation,
-        stop: &AtomicBool,
+        should_stop: impl Fn() -> bool,
         mut on_refused: impl FnMut(&str),
     ) -> std::io::Result<ServeStats> {
         let mut stats = ServeStats::default();
         let mut buf = [0u8; 256];
         let mut reply = [0u8; PACKET_LEN];
-        while !stop.load(Ordering::Relaxed) {
+        while !should_stop() {
             let (n, peer) = match self.socket.recv_from(&mut buf) {
                 Ok(x) => x,
                 Err(e)

@@ -297,6 +297,16 @@ pub struct Station {
     inner: Arc<StationInner>,
 }
 
+impl std::fmt::Debug for Station {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Station")
+            .field("transport", &self.inner.description)
+            .field("robots", &self.inner.shared.slots.len())
+            .field("running", &self.running())
+            .finish()
+    }
+}
+
 impl Station {
     /// Validate `config`, bind the pose feed, and start the radio thread on `transport`.
     pub fn start(

@@ -1,0 +1,205 @@
+//! `coop emulate elisa3`: the GCtronic radio base station with N simulated Elisa-3 robots, as a
+//! process. Controllers reach it through `coop_hal::elisa3::socket_link::SocketLink`: a Unix
+//! datagram socket carrying exactly the 64-byte USB packets (format in that module's docs), so
+//! the same `BaseStationTransport` trait serves the real station and this emulator.
+//!
+//! Optionally it also plays the camera: `--pose-feed 127.0.0.1:47000` sends every robot's true
+//! pose in the EPOS UDP format (`coop_hal::elisa3::pose_feed`) at `--pose-rate-hz`.
+//! Ctrl-C (SIGINT) or SIGTERM ends it cleanly and prints the counters.
+
+use std::net::{SocketAddr, UdpSocket};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use coop_hal::elisa3::command_packet::RobotAddress;
+use coop_hal::elisa3::emulator::{
+    EmulatedBaseStation, EmulatorClock, EmulatorConfig, EmulatorView,
+};
+use coop_hal::elisa3::interrupt::{install_interrupt_handler, interrupted};
+use coop_hal::elisa3::linearisation::Pose2;
+use coop_hal::elisa3::pose_feed::{encode_pose_datagram, PoseDatagram};
+use coop_hal::elisa3::robot_sim::RobotSimParams;
+use coop_hal::elisa3::socket_link::{SocketServer, DEFAULT_SOCKET_PATH};
+
+/// Arguments of `coop emulate elisa3`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct EmulateElisa3Args {
+    /// Unix datagram socket of the emulated USB link.
+    #[arg(long, default_value = DEFAULT_SOCKET_PATH)]
+    pub socket: PathBuf,
+    /// Robot addresses (the robots' 4-digit numbers), comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "3533")]
+    pub robots: Vec<u16>,
+    /// True start pose "x,y,theta" (m, m, rad) per robot, in the order of --robots; repeat the
+    /// option. Default: on a line along y, 0.1 m apart, heading +x.
+    #[arg(long = "start", allow_hyphen_values = true)]
+    pub starts: Vec<String>,
+    /// Probability that one robot's command is lost on the radio (0..1).
+    #[arg(long, default_value_t = 0.0)]
+    pub radio_loss: f64,
+    /// Relative standard deviation of each wheel's measured travel in the onboard odometry.
+    #[arg(long, default_value_t = 0.02)]
+    pub odometry_noise: f64,
+    /// Seed of the odometry noise and radio loss.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Also send the true poses as an external pose feed (EPOS over UDP) to this address.
+    #[arg(long)]
+    pub pose_feed: Option<SocketAddr>,
+    /// Rate of the pose feed (Hz).
+    #[arg(long, default_value_t = 100.0)]
+    pub pose_rate_hz: f64,
+}
+
+fn parse_pose(text: &str) -> anyhow::Result<Pose2> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        bail!("--start {text:?}: expected \"x,y,theta\"");
+    }
+    let mut v = [0.0; 3];
+    for (slot, (name, part)) in v.iter_mut().zip(["x", "y", "theta"].iter().zip(&parts)) {
+        *slot = part
+            .parse::<f64>()
+            .with_context(|| format!("--start {text:?}: {name} = {part:?} is not a number"))?;
+        if !slot.is_finite() {
+            bail!("--start {text:?}: {name} is not finite");
+        }
+    }
+    Ok(Pose2 {
+        x_m: v[0],
+        y_m: v[1],
+        theta_rad: v[2],
+    })
+}
+
+/// Check the arguments and build the emulator configuration.
+pub fn emulator_config(args: &EmulateElisa3Args) -> anyhow::Result<EmulatorConfig> {
+    if args.robots.is_empty() {
+        bail!("--robots: at least one robot address is needed");
+    }
+    if !args.starts.is_empty() && args.starts.len() != args.robots.len() {
+        bail!(
+            "--start given {} times for {} robots",
+            args.starts.len(),
+            args.robots.len()
+        );
+    }
+    if !(0.0..=1.0).contains(&args.radio_loss) {
+        bail!("--radio-loss {} outside 0..1", args.radio_loss);
+    }
+    if !(args.odometry_noise.is_finite() && args.odometry_noise >= 0.0) {
+        bail!("--odometry-noise {} must be >= 0", args.odometry_noise);
+    }
+    if !(args.pose_rate_hz.is_finite() && args.pose_rate_hz > 0.0 && args.pose_rate_hz <= 1000.0) {
+        bail!("--pose-rate-hz {} outside (0, 1000]", args.pose_rate_hz);
+    }
+    let mut robots = Vec::with_capacity(args.robots.len());
+    for (i, &a) in args.robots.iter().enumerate() {
+        let address =
+            RobotAddress::new(a).context("--robots: address 0 is reserved for an empty slot")?;
+        let pose = match args.starts.get(i) {
+            Some(text) => parse_pose(text)?,
+            None => Pose2 {
+                x_m: 0.0,
+                y_m: 0.1 * i as f64,
+                theta_rad: 0.0,
+            },
+        };
+        robots.push((address, pose));
+    }
+    Ok(EmulatorConfig {
+        robots,
+        sim: RobotSimParams {
+            odometry_noise: args.odometry_noise,
+            ..RobotSimParams::default()
+        },
+        radio_loss: args.radio_loss,
+        seed: args.seed,
+        clock: EmulatorClock::WallClock,
+    })
+}
+
+/// The camera: true poses of every robot to `target` every `period`, until interrupted.
+fn publish_poses(view: EmulatorView, target: SocketAddr, period: Duration) -> std::io::Result<()> {
+    let socket = UdpSocket::bind(if target.is_ipv4() {
+        "0.0.0.0:0"
+    } else {
+        "[::]:0"
+    })?;
+    let addresses = view.addresses();
+    let mut sequence = 0u64;
+    let mut next = Instant::now();
+    while !interrupted() {
+        sequence += 1;
+        for &a in &addresses {
+            if let Some(p) = view.probe(a) {
+                let d = PoseDatagram {
+                    address: a.get(),
+                    sequence,
+                    pose: p.true_pose,
+                };
+                // A camera does not care whether anyone listens.
+                let _ = socket.send_to(&encode_pose_datagram(&d), target);
+            }
+        }
+        next += period;
+        let now = Instant::now();
+        if next > now {
+            std::thread::sleep(next - now);
+        } else {
+            next = now;
+        }
+    }
+    Ok(())
+}
+
+/// Run the emulator until SIGINT / SIGTERM.
+pub fn run(args: EmulateElisa3Args) -> anyhow::Result<()> {
+    let config = emulator_config(&args)?;
+    let station = EmulatedBaseStation::new(config.clone())?;
+    install_interrupt_handler().context("installing the Ctrl-C handler")?;
+    let server = SocketServer::bind(&args.socket)
+        .with_context(|| format!("binding the emulated USB link at {}", args.socket.display()))?;
+    let robots: Vec<String> = config.robots.iter().map(|(a, _)| a.to_string()).collect();
+    eprintln!(
+        "coop emulate elisa3: base station with robots [{}] on {} (radio loss {}, odometry noise {}, seed {})",
+        robots.join(", "),
+        args.socket.display(),
+        args.radio_loss,
+        args.odometry_noise,
+        args.seed
+    );
+    let camera = match args.pose_feed {
+        Some(target) => {
+            let view = station.view();
+            let period = Duration::from_secs_f64(1.0 / args.pose_rate_hz);
+            eprintln!(
+                "coop emulate elisa3: true poses to {target} at {} Hz",
+                args.pose_rate_hz
+            );
+            Some(std::thread::spawn(move || {
+                publish_poses(view, target, period)
+            }))
+        }
+        None => None,
+    };
+    let mut refused_shown = 0u32;
+    let stats = server.serve(&station, interrupted, |why| {
+        if refused_shown < 10 {
+            eprintln!("coop emulate elisa3: refused a datagram: {why}");
+            refused_shown += 1;
+        }
+    })?;
+    if let Some(c) = camera {
+        match c.join() {
+            Ok(r) => r.context("pose feed")?,
+            Err(_) => bail!("pose feed thread panicked"),
+        }
+    }
+    eprintln!(
+        "coop emulate elisa3: stopped after {} exchanges, {} refused datagrams",
+        stats.exchanges, stats.refused
+    );
+    Ok(())
+}
