@@ -177,7 +177,8 @@ struct Shared {
     first_exchange_ns: AtomicU64,
     last_exchange_ns: AtomicU64,
     last_error: Mutex<Option<String>>,
-    pose_feed: Mutex<PoseFeedCounters>,
+    /// PoseFeedCounters fields in declaration order.
+    pose_feed: SeqWords<7>,
     shutdown_report: Mutex<Option<ShutdownReport>>,
     pose_feed_addr: Option<SocketAddr>,
 }
@@ -206,6 +207,12 @@ impl Shared {
 /// Error path only (allocates).
 fn set_last_error(shared: &Shared, message: String) {
     *shared.last_error.lock().unwrap_or_else(|e| e.into_inner()) = Some(message);
+}
+
+fn count_failures(shared: &Shared, group: &std::ops::Range<usize>) {
+    for i in group.clone() {
+        shared.slots[i].failures.fetch_add(1, Ordering::Relaxed);
+    }
 }
 
 fn pack_speeds(left: WheelSpeed, right: WheelSpeed) -> u64 {
@@ -373,7 +380,7 @@ impl Station {
             first_exchange_ns: AtomicU64::new(0),
             last_exchange_ns: AtomicU64::new(0),
             last_error: Mutex::new(None),
-            pose_feed: Mutex::new(PoseFeedCounters::default()),
+            pose_feed: SeqWords::new(),
             shutdown_report: Mutex::new(None),
             pose_feed_addr: feed.as_ref().and_then(|f| f.local_addr().ok()),
         });
@@ -383,6 +390,7 @@ impl Station {
             transport,
             feed,
             feed_sequences: vec![None; config.robots.len()],
+            published_feed: PoseFeedCounters::default(),
             schedule: GroupSchedule::new(config.robots.len()),
             counter: 0,
             timeout: config.exchange_timeout,
@@ -481,7 +489,18 @@ impl Station {
                     }
                 })
                 .collect(),
-            pose_feed: *s.pose_feed.lock().unwrap_or_else(|e| e.into_inner()),
+            pose_feed: {
+                let w = s.pose_feed.read();
+                PoseFeedCounters {
+                    accepted: w[0],
+                    length: w[1],
+                    magic: w[2],
+                    version: w[3],
+                    not_finite: w[4],
+                    unknown_robot: w[5],
+                    stale: w[6],
+                }
+            },
             last_error: s
                 .last_error
                 .lock()
@@ -681,6 +700,7 @@ struct RadioThread {
     transport: Box<dyn BaseStationTransport>,
     feed: Option<PoseFeedReceiver>,
     feed_sequences: Vec<Option<u64>>,
+    published_feed: PoseFeedCounters,
     schedule: GroupSchedule,
     counter: u8,
     timeout: Duration,
@@ -757,23 +777,27 @@ impl RadioThread {
             ]);
             Ok(())
         });
-        let before = self
-            .shared
-            .pose_feed
-            .try_lock()
-            .map(|c| c.refused())
-            .unwrap_or(0);
         if let Err(e) = result {
             set_last_error(&self.shared, format!("pose feed: {e}"));
         }
         let counters = feed.counters();
-        if counters.refused() > before {
-            if let Some(e) = feed.last_error() {
-                set_last_error(&self.shared, format!("pose feed: {e}"));
+        if counters != self.published_feed {
+            if counters.refused() > self.published_feed.refused() {
+                if let Some(e) = feed.last_error() {
+                    set_last_error(&self.shared, format!("pose feed: {e}"));
+                }
             }
-        }
-        if let Ok(mut c) = self.shared.pose_feed.try_lock() {
-            *c = counters;
+            let c = counters;
+            self.shared.pose_feed.write(&[
+                c.accepted,
+                c.length,
+                c.magic,
+                c.version,
+                c.not_finite,
+                c.unknown_robot,
+                c.stale,
+            ]);
+            self.published_feed = counters;
         }
     }
 
@@ -818,13 +842,15 @@ impl RadioThread {
                 Ok(b) => b,
                 Err(e) => {
                     sh.bad_replies.fetch_add(1, Ordering::Relaxed);
-                    *sh.last_error.lock().unwrap_or_else(|e| e.into_inner()) = Some(e.to_string());
+                    set_last_error(&sh, e.to_string());
+                    count_failures(&sh, group);
                     return acked;
                 }
             },
             Err(e) => {
                 sh.failed_exchanges.fetch_add(1, Ordering::Relaxed);
-                *sh.last_error.lock().unwrap_or_else(|e| e.into_inner()) = Some(e.to_string());
+                set_last_error(&sh, e.to_string());
+                count_failures(&sh, group);
                 return acked;
             }
         };
