@@ -203,3 +203,64 @@ pub fn run(args: EmulateElisa3Args) -> anyhow::Result<()> {
     );
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: EmulateElisa3Args,
+    }
+
+    fn parse(argv: &[&str]) -> EmulateElisa3Args {
+        Cli::try_parse_from(std::iter::once("emulate").chain(argv.iter().copied()))
+            .unwrap()
+            .args
+    }
+
+    #[test]
+    fn arguments_build_the_emulator() {
+        let args = parse(&[
+            "--robots",
+            "3533,3534",
+            "--start",
+            "0.5,0.2,1.0",
+            "--start",
+            "-0.3,0,0",
+            "--radio-loss",
+            "0.1",
+        ]);
+        let c = emulator_config(&args).unwrap();
+        assert_eq!(c.robots.len(), 2);
+        assert_eq!(c.robots[1].0.get(), 3534);
+        assert_eq!(
+            c.robots[0].1,
+            Pose2 {
+                x_m: 0.5,
+                y_m: 0.2,
+                theta_rad: 1.0
+            }
+        );
+        assert_eq!(c.robots[1].1.x_m, -0.3);
+        assert_eq!(c.radio_loss, 0.1);
+        let default = emulator_config(&parse(&[])).unwrap();
+        assert_eq!(default.robots[0].0.get(), 3533);
+        assert_eq!(args.socket, PathBuf::from(DEFAULT_SOCKET_PATH));
+    }
+
+    #[test]
+    fn bad_arguments_name_the_option_and_value() {
+        let e = |argv: &[&str]| emulator_config(&parse(argv)).unwrap_err().to_string();
+        assert!(e(&["--robots", "0"]).contains("address 0"));
+        assert!(e(&["--robots", "1,2", "--start", "0,0,0"])
+            .contains("--start given 1 times for 2 robots"));
+        assert!(e(&["--start", "0,zero,0"]).contains("y = \"zero\""));
+        assert!(e(&["--start", "0,0"]).contains("x,y,theta"));
+        assert!(e(&["--radio-loss", "1.5"]).contains("--radio-loss 1.5"));
+        assert!(e(&["--odometry-noise=-1"]).contains("--odometry-noise"));
+        assert!(e(&["--pose-rate-hz", "0"]).contains("--pose-rate-hz"));
+    }
+}

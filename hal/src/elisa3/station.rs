@@ -39,6 +39,9 @@ use super::transport::BaseStationTransport;
 /// Default silence allowed to a controller or the radio before all robots are stopped.
 pub const DEFAULT_WATCHDOG_TIMEOUT: Duration = Duration::from_millis(50);
 
+/// Most robots one station serves (the GCtronic library's cap; 8 keep 100 Hz per robot).
+pub const MAX_ROBOTS: usize = 100;
+
 /// Where a robot's pose comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PoseSource {
@@ -100,6 +103,8 @@ impl StationConfig {
 pub enum StationError {
     #[error("station config: no robots")]
     NoRobots,
+    #[error("station config: {0} robots, at most {MAX_ROBOTS} (the GCtronic library's cap)")]
+    TooManyRobots(usize),
     #[error("station config: robot {0} listed twice")]
     DuplicateRobot(RobotAddress),
     #[error(
@@ -322,6 +327,9 @@ impl Station {
     ) -> Result<Station, StationError> {
         if config.robots.is_empty() {
             return Err(StationError::NoRobots);
+        }
+        if config.robots.len() > MAX_ROBOTS {
+            return Err(StationError::TooManyRobots(config.robots.len()));
         }
         for (i, r) in config.robots.iter().enumerate() {
             if config.robots[..i].iter().any(|o| o.address == r.address) {
