@@ -355,3 +355,79 @@ fn config_errors_are_clear() {
         .unwrap();
     assert!(e.to_string().contains("3533"), "{e}");
 }
+
+/// Fault injection around the real emulator: the transport panics once, inside the radio thread.
+struct PanicsOnce {
+    inner: EmulatedBaseStation,
+    exchanges_before_panic: u32,
+}
+
+impl coop_hal::elisa3::transport::BaseStationTransport for PanicsOnce {
+    fn describe(&self) -> &str {
+        "emulator that panics once"
+    }
+    fn exchange(
+        &mut self,
+        out: &[u8; 64],
+        reply: &mut [u8; 64],
+        timeout: Duration,
+    ) -> Result<(), coop_hal::elisa3::transport::TransportError> {
+        if self.exchanges_before_panic == 0 {
+            self.exchanges_before_panic = u32::MAX;
+            panic!("transport bug");
+        }
+        self.exchanges_before_panic -= 1;
+        self.inner.exchange(out, reply, timeout)
+    }
+}
+
+#[test]
+fn panic_in_the_radio_thread_still_sends_zeros() {
+    let emu = EmulatorConfig::line(5, FIRST);
+    let addrs: Vec<_> = emu.robots.iter().map(|r| r.0).collect();
+    let inner = EmulatedBaseStation::new(emu).unwrap();
+    let view = inner.view();
+    let transport = PanicsOnce {
+        inner,
+        exchanges_before_panic: 150,
+    };
+    let mut config = StationConfig::new(&addrs);
+    config.watchdog_timeout = Duration::from_millis(250);
+    let station = Station::start(config, Box::new(transport)).unwrap();
+    let mut robots: Vec<_> = addrs
+        .iter()
+        .map(|&a| {
+            let mut b = Elisa3Backend::new(&station, Elisa3Config::new(a)).unwrap();
+            b.configure().unwrap();
+            b.activate().unwrap();
+            b
+        })
+        .collect();
+    let tau = JointCommand {
+        tau: Vector::<2>::new(0.3, 0.0),
+    };
+    let mut error = None;
+    let mut moved = false;
+    assert!(wait_until(Duration::from_secs(3), || {
+        for r in robots.iter_mut() {
+            if let Err(e) = r.write(&tau) {
+                error.get_or_insert(e);
+            }
+        }
+        moved |= addrs.iter().all(|&a| moving(&view, a));
+        std::thread::sleep(Duration::from_millis(5));
+        error.is_some()
+    }));
+    assert!(moved, "robots drove before the panic");
+    assert!(error
+        .unwrap()
+        .to_string()
+        .contains("radio thread has ended"));
+    assert!(!station.running());
+    assert!(
+        addrs.iter().all(|&a| stopped(&view, a)),
+        "the guard's zero round did not run"
+    );
+    let report = station.shutdown_report().unwrap();
+    assert_eq!(report.confirmed, addrs);
+}
