@@ -221,7 +221,18 @@ fn radio_silence_trips_and_zero_goes_out_when_it_returns() {
 #[test]
 fn dropping_backends_and_station_sends_zero_to_every_group() {
     let mut rig = rig(7);
+    rig.robots[6].set_leds(100, 50, 250, 0b1010_0101);
     drive(&mut rig.robots, Vector::<2>::new(0.2, 0.1), 15);
+    let lit = rig
+        .view
+        .probe(rig.robots[6].address())
+        .unwrap()
+        .last_command
+        .unwrap();
+    assert_eq!(
+        (lit.red, lit.green, lit.blue, lit.small_leds),
+        (100, 50, 100, 0b1010_0101)
+    );
     let addrs: Vec<_> = rig.robots.iter().map(|r| r.address()).collect();
     assert!(addrs.iter().all(|&a| moving(&rig.view, a)));
     let Rig {
@@ -236,6 +247,8 @@ fn dropping_backends_and_station_sends_zero_to_every_group() {
     drop(station_probe);
     // Dropping the last handle joined the radio thread after its zero round.
     assert!(addrs.iter().all(|&a| stopped(&view, a)));
+    let off = view.probe(addrs[6]).unwrap().last_command.unwrap();
+    assert_eq!((off.red, off.green, off.blue, off.small_leds), (0, 0, 0, 0));
 }
 
 #[test]

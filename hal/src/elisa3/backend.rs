@@ -109,6 +109,11 @@ impl Elisa3Backend {
         self.link.station()
     }
 
+    /// Set the robot's LEDs (RGB 0..100 %, small green LEDs bit mask); turned off at exit.
+    pub fn set_leds(&self, red: u8, green: u8, blue: u8, small_leds: u8) {
+        self.link.set_leds(red, green, blue, small_leds);
+    }
+
     /// The wheel set-point last sent.
     pub fn wheels(&self) -> (WheelSpeed, WheelSpeed) {
         self.link.wheels()

@@ -14,7 +14,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::command_packet::{
-    decode_command_packet, CommandPacketError, RobotAddress, PACKET_LEN, ROBOTS_PER_PACKET,
+    decode_command_packet, CommandPacketError, RobotAddress, RobotCommand, PACKET_LEN,
+    ROBOTS_PER_PACKET,
 };
 use super::linearisation::Pose2;
 use super::reply_packet::{encode_reply_packet, ReplyBlock};
@@ -88,6 +89,8 @@ pub struct RobotProbe {
     /// When the wheels last went from moving to zero (None while moving or never moved).
     pub stopped_at: Option<Instant>,
     pub commands_applied: u64,
+    /// The newest command the robot applied.
+    pub last_command: Option<RobotCommand>,
     /// Emulated time (s).
     pub t_s: f64,
 }
@@ -131,6 +134,7 @@ impl EmulatorView {
                 set_points: r.sim.wheel_set_points(),
                 stopped_at: r.stopped_at,
                 commands_applied: r.sim.commands_applied(),
+                last_command: r.sim.last_command(),
                 t_s: s.t_s,
             })
     }

@@ -99,6 +99,11 @@ impl SimulatedElisa3 {
         (self.left, self.right)
     }
 
+    /// The newest command applied (LEDs, flags, speeds).
+    pub fn last_command(&self) -> Option<RobotCommand> {
+        self.last_payload
+    }
+
     /// Commands that changed the robot state (duplicates are dropped as the radio does).
     pub fn commands_applied(&self) -> u64 {
         self.commands_applied

@@ -156,6 +156,8 @@ struct RobotSlot {
     /// Packed (left byte, right byte) of the newest set-point.
     command: AtomicU64,
     command_ns: AtomicU64,
+    /// Packed LEDs: red, blue, green (0..100 %), small green LEDs bit mask.
+    leds: AtomicU64,
     trip: AtomicU8,
     trip_robot: AtomicU64,
     trip_silent_us: AtomicU64,
@@ -364,6 +366,7 @@ impl Station {
                 armed: AtomicBool::new(false),
                 command: AtomicU64::new(pack_speeds(WheelSpeed::ZERO, WheelSpeed::ZERO)),
                 command_ns: AtomicU64::new(0),
+                leds: AtomicU64::new(0),
                 trip: AtomicU8::new(TRIP_NONE),
                 trip_robot: AtomicU64::new(0),
                 trip_silent_us: AtomicU64::new(0),
@@ -633,6 +636,21 @@ impl RobotLink {
             .store(self.station.inner.shared.now_ns(), Ordering::Release);
     }
 
+    /// RGB LED intensities (0..100 %, clamped) and the small green LEDs (bit i = LED i).
+    pub fn set_leds(&self, red: u8, green: u8, blue: u8, small_leds: u8) {
+        let w = u64::from_le_bytes([
+            red.min(100),
+            blue.min(100),
+            green.min(100),
+            small_leds,
+            0,
+            0,
+            0,
+            0,
+        ]);
+        self.slot().leds.store(w, Ordering::Relaxed);
+    }
+
     /// The set-point the radio thread will send while the robot is armed and not tripped.
     pub fn wheels(&self) -> (WheelSpeed, WheelSpeed) {
         unpack_speeds(self.slot().command.load(Ordering::Relaxed))
@@ -821,6 +839,11 @@ impl RadioThread {
                 && s.trip.load(Ordering::Acquire) == TRIP_NONE;
             if live {
                 (c.left, c.right) = unpack_speeds(s.command.load(Ordering::Acquire));
+            }
+            if !all_zero {
+                // LEDs stay as set while a robot is held; the exit round turns them off.
+                let [red, blue, green, small, ..] = s.leds.load(Ordering::Relaxed).to_le_bytes();
+                (c.red, c.blue, c.green, c.small_leds) = (red, blue, green, small);
             }
             blocks[k] = Some(c);
         }
