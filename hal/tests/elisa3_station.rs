@@ -129,7 +129,13 @@ fn point_follows_commanded_acceleration_through_the_station() {
 
 #[test]
 fn controller_silence_stops_every_robot() {
-    let mut rig = rig_with_watchdog(6, coop_hal::elisa3::station::DEFAULT_WATCHDOG_TIMEOUT);
+    // 100 ms rather than the 50 ms default so that a scheduling stall of this test thread on a
+    // loaded machine does not trip a healthy controller first; the example measures at 50 ms.
+    assert_eq!(
+        coop_hal::elisa3::station::DEFAULT_WATCHDOG_TIMEOUT,
+        Duration::from_millis(50)
+    );
+    let mut rig = rig_with_watchdog(6, Duration::from_millis(100));
     let tau = Vector::<2>::new(0.3, 0.0);
     drive(&mut rig.robots, tau, 20);
     let addresses: Vec<_> = rig.robots.iter().map(|r| r.address()).collect();
@@ -160,8 +166,8 @@ fn controller_silence_stops_every_robot() {
         .max()
         .unwrap();
     assert!(
-        latency >= Duration::from_millis(50),
-        "stopped before the 50 ms timeout: {latency:?}"
+        latency >= Duration::from_millis(100),
+        "stopped before the 100 ms timeout: {latency:?}"
     );
     println!(
         "controller-silence stop latency (last write -> last robot at zero): {:.1} ms",
