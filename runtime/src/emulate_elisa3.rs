@@ -9,6 +9,7 @@
 
 use std::net::{SocketAddr, UdpSocket};
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
@@ -120,8 +121,13 @@ pub fn emulator_config(args: &EmulateElisa3Args) -> anyhow::Result<EmulatorConfi
     })
 }
 
-/// The camera: true poses of every robot to `target` every `period`, until interrupted.
-fn publish_poses(view: EmulatorView, target: SocketAddr, period: Duration) -> std::io::Result<()> {
+/// The camera: true poses of every robot to `target` every `period`, until `should_stop()`.
+fn publish_poses(
+    view: EmulatorView,
+    target: SocketAddr,
+    period: Duration,
+    should_stop: StopFlag,
+) -> std::io::Result<()> {
     let socket = UdpSocket::bind(if target.is_ipv4() {
         "0.0.0.0:0"
     } else {
@@ -130,7 +136,7 @@ fn publish_poses(view: EmulatorView, target: SocketAddr, period: Duration) -> st
     let addresses = view.addresses();
     let mut sequence = 0u64;
     let mut next = Instant::now();
-    while !interrupted() {
+    while !should_stop() {
         sequence += 1;
         for &a in &addresses {
             if let Some(p) = view.probe(a) {
@@ -156,9 +162,17 @@ fn publish_poses(view: EmulatorView, target: SocketAddr, period: Duration) -> st
 
 /// Run the emulator until SIGINT / SIGTERM.
 pub fn run(args: EmulateElisa3Args) -> anyhow::Result<()> {
+    install_interrupt_handler().context("installing the Ctrl-C handler")?;
+    serve_until(args, Arc::new(interrupted))
+}
+
+/// Polled stop condition shared with the camera thread.
+pub type StopFlag = Arc<dyn Fn() -> bool + Send + Sync>;
+
+/// The emulator process's body: serve until `should_stop()` returns true.
+pub fn serve_until(args: EmulateElisa3Args, should_stop: StopFlag) -> anyhow::Result<()> {
     let config = emulator_config(&args)?;
     let station = EmulatedBaseStation::new(config.clone())?;
-    install_interrupt_handler().context("installing the Ctrl-C handler")?;
     let server = SocketServer::bind(&args.socket)
         .with_context(|| format!("binding the emulated USB link at {}", args.socket.display()))?;
     let robots: Vec<String> = config.robots.iter().map(|(a, _)| a.to_string()).collect();
@@ -178,19 +192,24 @@ pub fn run(args: EmulateElisa3Args) -> anyhow::Result<()> {
                 "coop emulate elisa3: true poses to {target} at {} Hz",
                 args.pose_rate_hz
             );
+            let stop = should_stop.clone();
             Some(std::thread::spawn(move || {
-                publish_poses(view, target, period)
+                publish_poses(view, target, period, stop)
             }))
         }
         None => None,
     };
     let mut refused_shown = 0u32;
-    let stats = server.serve(&station, interrupted, |why| {
-        if refused_shown < 10 {
-            eprintln!("coop emulate elisa3: refused a datagram: {why}");
-            refused_shown += 1;
-        }
-    })?;
+    let stats = server.serve(
+        &station,
+        || should_stop(),
+        |why| {
+            if refused_shown < 10 {
+                eprintln!("coop emulate elisa3: refused a datagram: {why}");
+                refused_shown += 1;
+            }
+        },
+    )?;
     if let Some(c) = camera {
         match c.join() {
             Ok(r) => r.context("pose feed")?,
@@ -249,6 +268,78 @@ mod tests {
         let default = emulator_config(&parse(&[])).unwrap();
         assert_eq!(default.robots[0].0.get(), 3533);
         assert_eq!(args.socket, PathBuf::from(DEFAULT_SOCKET_PATH));
+    }
+
+    /// The process body end to end: a controller reaches it through the socket link, drives a
+    /// robot, and the camera feed delivers the true pose.
+    #[test]
+    fn serves_a_station_and_a_camera_until_stopped() {
+        use coop_hal::elisa3::backend::{Elisa3Backend, Elisa3Config};
+        use coop_hal::elisa3::pose_feed::decode_pose_datagram;
+        use coop_hal::elisa3::socket_link::SocketLink;
+        use coop_hal::elisa3::station::{Station, StationConfig};
+        use coop_hal::{JointCommand, RobotBackend};
+        use std::sync::atomic::{AtomicBool, Ordering};
+
+        let socket =
+            std::env::temp_dir().join(format!("coop-emulate-test-{}.sock", std::process::id()));
+        let camera = UdpSocket::bind("127.0.0.1:0").unwrap();
+        camera
+            .set_read_timeout(Some(Duration::from_secs(2)))
+            .unwrap();
+        let camera_addr = camera.local_addr().unwrap().to_string();
+        let socket_arg = socket.to_str().unwrap().to_string();
+        let args = parse(&[
+            "--socket",
+            &socket_arg,
+            "--robots",
+            "3533,3534",
+            "--pose-feed",
+            &camera_addr,
+        ]);
+        let stop = Arc::new(AtomicBool::new(false));
+        let stop2 = stop.clone();
+        let process = std::thread::spawn(move || {
+            serve_until(args, Arc::new(move || stop2.load(Ordering::Relaxed)))
+        });
+
+        let link = (0..200)
+            .find_map(|_| {
+                std::thread::sleep(Duration::from_millis(5));
+                SocketLink::connect(&socket).ok()
+            })
+            .expect("emulator socket did not appear");
+        let a = RobotAddress::new(3534).unwrap();
+        let station = Station::start(
+            StationConfig::new(&[RobotAddress::new(3533).unwrap(), a]),
+            Box::new(link),
+        )
+        .unwrap();
+        let mut robot = Elisa3Backend::new(&station, Elisa3Config::new(a)).unwrap();
+        robot.configure().unwrap();
+        let q0 = robot.activate().unwrap().q;
+        for _ in 0..30 {
+            robot.read().unwrap();
+            robot
+                .write(&JointCommand {
+                    tau: coop_agents::Vector::<2>::new(0.5, 0.0),
+                })
+                .unwrap();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let q1 = robot.read().unwrap().q;
+        assert!(q1[0] - q0[0] > 0.01, "robot did not move: {q0:?} -> {q1:?}");
+
+        let mut buf = [0u8; 64];
+        let n = camera.recv(&mut buf).unwrap();
+        let d = decode_pose_datagram(&buf[..n]).unwrap();
+        assert!(d.address == 3533 || d.address == 3534);
+
+        drop(robot);
+        assert_eq!(station.close().unwrap().unconfirmed, vec![]);
+        stop.store(true, Ordering::Relaxed);
+        process.join().unwrap().unwrap();
+        assert!(!socket.exists());
     }
 
     #[test]
