@@ -450,3 +450,69 @@ fn panic_in_the_radio_thread_still_sends_zeros() {
     let report = station.shutdown_report().unwrap();
     assert_eq!(report.confirmed, addrs);
 }
+
+/// Fault injection around the real emulator: one exchange hangs for `stall`.
+struct StallsOnce {
+    inner: EmulatedBaseStation,
+    exchanges_before_stall: u32,
+    stall: Duration,
+}
+
+impl coop_hal::elisa3::transport::BaseStationTransport for StallsOnce {
+    fn describe(&self) -> &str {
+        "emulator that hangs once"
+    }
+    fn exchange(
+        &mut self,
+        out: &[u8; 64],
+        reply: &mut [u8; 64],
+        timeout: Duration,
+    ) -> Result<(), coop_hal::elisa3::transport::TransportError> {
+        if self.exchanges_before_stall == 0 {
+            // Models a USB transfer that does not come back (the fault under test).
+            std::thread::sleep(self.stall);
+        }
+        self.exchanges_before_stall = self.exchanges_before_stall.wrapping_sub(1);
+        self.inner.exchange(out, reply, timeout)
+    }
+}
+
+#[test]
+fn a_hung_radio_thread_is_reported_to_the_controllers() {
+    let emu = EmulatorConfig::line(1, FIRST);
+    let a = emu.robots[0].0;
+    let inner = EmulatedBaseStation::new(emu).unwrap();
+    let view = inner.view();
+    let transport = StallsOnce {
+        inner,
+        exchanges_before_stall: 100,
+        stall: Duration::from_millis(600),
+    };
+    let mut config = StationConfig::new(&[a]);
+    config.watchdog_timeout = Duration::from_millis(150);
+    let station = Station::start(config, Box::new(transport)).unwrap();
+    let mut robot = Elisa3Backend::new(&station, Elisa3Config::new(a)).unwrap();
+    robot.configure().unwrap();
+    robot.activate().unwrap();
+    let tau = JointCommand {
+        tau: Vector::<2>::new(0.3, 0.0),
+    };
+    let mut error = None;
+    assert!(wait_until(Duration::from_secs(3), || {
+        if let Err(e) = robot.write(&tau) {
+            error = Some(e);
+        }
+        std::thread::sleep(Duration::from_millis(5));
+        error.is_some()
+    }));
+    match error.unwrap() {
+        BackendError::LinkSilent {
+            silent_ms,
+            limit_ms,
+            ..
+        } => assert!(silent_ms > limit_ms),
+        other => panic!("expected LinkSilent, got {other}"),
+    }
+    // Once the transfer comes back, the robot gets its zero.
+    assert!(wait_until(Duration::from_secs(2), || stopped(&view, a)));
+}

@@ -656,13 +656,28 @@ impl RobotLink {
         unpack_speeds(self.slot().command.load(Ordering::Relaxed))
     }
 
-    /// Why this robot is held at zero, if it is.
+    /// Why this robot is held at zero, if it is; also reports a radio thread that has not
+    /// completed an exchange for longer than the watchdog timeout.
     pub fn trip(&self) -> Option<Trip> {
         if !self.station.running() {
             return Some(Trip::StationDown);
         }
         let s = self.slot();
         let kind = s.trip.load(Ordering::Acquire);
+        if kind == TRIP_NONE {
+            // The watchdog lives in the radio thread: if that thread is stuck (a hung transfer),
+            // the control side must notice by itself.
+            let sh = &self.station.inner.shared;
+            let since = sh
+                .now_ns()
+                .saturating_sub(sh.last_exchange_ns.load(Ordering::Relaxed));
+            if since > sh.watchdog_ns {
+                return Some(Trip::RadioSilent {
+                    robot: s.robot.address,
+                    silent_ms: since as f64 * 1e-6,
+                });
+            }
+        }
         let robot = RobotAddress::new(s.trip_robot.load(Ordering::Relaxed) as u16)
             .unwrap_or(s.robot.address);
         let silent_ms = s.trip_silent_us.load(Ordering::Relaxed) as f64 * 1e-3;
