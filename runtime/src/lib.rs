@@ -4,6 +4,7 @@
 //! simulator, recorders, and the real-time agent processes.
 
 pub mod commands;
+pub mod emulate_elisa3;
 pub mod observe;
 pub mod plot;
 pub mod record;

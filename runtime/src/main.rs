@@ -22,6 +22,15 @@ enum Command {
     Sim(commands::sim::SimArgs),
     /// Validate a scenario file without running it.
     Check(commands::check::CheckArgs),
+    /// Run a hardware emulator as a process, for end-to-end runs without the robots.
+    #[command(subcommand)]
+    Emulate(Emulate),
+}
+
+#[derive(Subcommand)]
+enum Emulate {
+    /// GCtronic radio base station with simulated Elisa-3 robots, on a Unix datagram socket.
+    Elisa3(coop_runtime::emulate_elisa3::EmulateElisa3Args),
 }
 
 fn main() {
@@ -29,6 +38,9 @@ fn main() {
     let result = match &cli.command {
         Command::Sim(args) => commands::sim::run(args),
         Command::Check(args) => commands::check::run(args),
+        Command::Emulate(Emulate::Elisa3(args)) => {
+            coop_runtime::emulate_elisa3::run(args.clone()).map_err(Failure::Runtime)
+        }
     };
     match result {
         Ok(()) => {}
