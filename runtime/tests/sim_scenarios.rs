@@ -136,3 +136,56 @@ fn scaled_potential_speeds_up_ida_pbc_near_consensus() {
     assert!(scaled.edges[0].error_final_m < plain.edges[0].error_final_m);
     assert!(scaled.edges[0].t_below_1mm_s.unwrap() < plain.edges[0].t_below_1mm_s.unwrap());
 }
+
+#[test]
+fn with_delays_r_pbc_converges_at_about_the_undelayed_rate_and_no_channel_creates_energy() {
+    let plain = run("paper-s2-rpbc-two-arms");
+    for name in ["paper-s3-delay-rpbc", "paper-s3-delay-loss-rpbc"] {
+        let s = run(name);
+        let (delayed, undelayed) = (
+            s.edges[0].t_below_1cm_s.unwrap(),
+            plain.edges[0].t_below_1cm_s.unwrap(),
+        );
+        assert!(
+            delayed < 1.2 * undelayed,
+            "{name}: below 1 cm at {delayed} s vs {undelayed} s without delay"
+        );
+        assert!(
+            s.energy.channel_min_j.unwrap() >= -1e-12,
+            "{name}: {:?}",
+            s.energy
+        );
+        for l in &s.links {
+            assert!(
+                l.energy_out_j <= l.energy_in_j + 1e-12,
+                "{name}: link {} -> {} released more than it was given: {l:?}",
+                l.from,
+                l.to
+            );
+            assert!(l.packets_sent > 9000);
+        }
+    }
+    let lossy = run("paper-s3-delay-loss-rpbc");
+    let lost: u64 = lossy.links.iter().map(|l| l.packets_lost).sum();
+    let sent: u64 = lossy.links.iter().map(|l| l.packets_sent).sum();
+    assert!(
+        (0.04..0.06).contains(&(lost as f64 / sent as f64)),
+        "Bernoulli p = 0.05: lost {lost} of {sent}"
+    );
+}
+
+#[test]
+fn with_delays_ida_pbc_degrades_near_consensus_but_stays_stable() {
+    let delayed = run("paper-s3-delay-ida");
+    let plain = run("paper-s1-ida-two-arms");
+    let e = delayed.edges[0].error_final_m;
+    assert!(
+        e > 10.0 * plain.edges[0].error_final_m,
+        "delays should slow IDA-PBC near consensus: {e}"
+    );
+    assert!(e < 0.1, "but it stays bounded: {e}");
+    assert!(delayed
+        .agents
+        .iter()
+        .all(|a| a.max_abs_tau.iter().all(|t| t.is_finite() && *t < 100.0)));
+}

@@ -2,6 +2,7 @@
 //! silently). Values that need checking beyond their type carry their span, so that
 //! [`super::validate`] can name the line.
 
+use coop_network::config::{LinkConfig, ReceiverConfig};
 use serde::Deserialize;
 use toml::Spanned;
 
@@ -48,14 +49,23 @@ pub struct RawControl {
 pub struct RawNetwork {
     /// Scattering impedance b per dimension: `"matched"` (b = A_ij, algorithms.md 1.2) or a vector.
     pub impedance: Option<Spanned<RawImpedance>>,
-    /// Transport delay of every directed link; default one control period.
-    pub delay: Option<toml::Value>,
-    /// Packet loss of every directed link; default none.
-    pub loss: Option<toml::Value>,
-    /// Reconstruction of missing waves (r-PBC); default energy budget.
-    pub reconstruction: Option<toml::Value>,
-    /// The sqrt(1 - dT/dt) gain on received waves (paper Remark 1); default true.
-    pub delay_gain: Option<bool>,
+    /// Delay, loss, reordering and duplication of every directed link (default: one control
+    /// period, lossless). Each direction draws from its own seed, derived from the scenario's.
+    pub link: Option<Spanned<LinkConfig>>,
+    /// Per-direction overrides of `link`.
+    #[serde(default)]
+    pub links: Vec<RawLinkOverride>,
+    /// How every edge end handles arriving packets: reconstruction, delay gain, playout buffer.
+    pub receiver: Option<Spanned<ReceiverConfig>>,
+}
+
+/// One directed link's own configuration, replacing `network.link` for that direction.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawLinkOverride {
+    pub from: Spanned<String>,
+    pub to: Spanned<String>,
+    pub link: Spanned<LinkConfig>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -6,6 +6,7 @@ use super::schema::*;
 use coop_agents::laws::{JointQuadratic, SingularityGuard};
 use coop_agents::models::planar_arm::Link;
 use coop_agents::models::UavCoordinates;
+use coop_network::config::{LinkConfig, ReceiverConfig};
 use std::path::Path;
 use toml::Spanned;
 
@@ -49,16 +50,28 @@ pub struct Scenario {
     pub network: NetworkSpec,
     pub agents: Vec<AgentSpec>,
     pub edges: Vec<EdgeSpec>,
+    /// Folder of the scenario file (relative paths inside it, e.g. delay traces, start there).
+    pub base_dir: std::path::PathBuf,
 }
 
 #[derive(Clone, Debug)]
 pub struct NetworkSpec {
     /// Scattering impedance b per dimension; `None` = matched (b = A_ij per edge).
     pub impedance: Option<[f64; 2]>,
-    pub delay: Option<toml::Value>,
-    pub loss: Option<toml::Value>,
-    pub reconstruction: Option<toml::Value>,
-    pub delay_gain: bool,
+    /// `links[e] = [a -> b, b -> a]`, each with its own seed.
+    pub links: Vec<[LinkConfig; 2]>,
+    pub receiver: ReceiverConfig,
+}
+
+/// Seed of directed link `direction` (0: a -> b, 1: b -> a) of edge `edge`: the link's own seed
+/// mixed with the scenario's (SplitMix64), so every direction draws its own delays and losses.
+pub fn link_seed(scenario_seed: u64, edge: usize, direction: usize, own: u64) -> u64 {
+    let mut x = scenario_seed
+        ^ own.rotate_left(17)
+        ^ ((2 * edge + direction) as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    x ^ (x >> 31)
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -362,6 +375,67 @@ impl Check<'_> {
             edges.push(edge);
         }
         self.connected(&agents, &edges)?;
+        let default_link = match &raw.network.link {
+            Some(l) => {
+                l.get_ref().validate().map_err(|e| {
+                    self.src
+                        .error(Some(l.span()), "network.link", "", e.to_string())
+                })?;
+                l.get_ref().clone()
+            }
+            None => LinkConfig::default(),
+        };
+        let mut links: Vec<[LinkConfig; 2]> = edges
+            .iter()
+            .map(|_| [default_link.clone(), default_link.clone()])
+            .collect();
+        for (k, o) in raw.network.links.iter().enumerate() {
+            let field = |f: &str| format!("network.links[{k}].{f}");
+            let find = |n: &Spanned<String>, f: &str| match agents
+                .iter()
+                .position(|a| &a.name == n.get_ref())
+            {
+                Some(i) => Ok(i),
+                None => self.err(n.span(), &field(f), n.get_ref(), "no agent has this name"),
+            };
+            let (from, to) = (find(&o.from, "from")?, find(&o.to, "to")?);
+            let Some((e, dir)) = edges.iter().enumerate().find_map(|(e, s)| {
+                if (s.a, s.b) == (from, to) {
+                    Some((e, 0))
+                } else if (s.a, s.b) == (to, from) {
+                    Some((e, 1))
+                } else {
+                    None
+                }
+            }) else {
+                return self.err(
+                    o.from.span(),
+                    &field("from"),
+                    format!("{} -> {}", o.from.get_ref(), o.to.get_ref()),
+                    "no edge joins these agents",
+                );
+            };
+            o.link.get_ref().validate().map_err(|err| {
+                self.src
+                    .error(Some(o.link.span()), &field("link"), "", err.to_string())
+            })?;
+            links[e][dir] = o.link.get_ref().clone();
+        }
+        for (e, pair) in links.iter_mut().enumerate() {
+            for (dir, l) in pair.iter_mut().enumerate() {
+                l.seed = link_seed(raw.seed, e, dir, l.seed);
+            }
+        }
+        let receiver = match &raw.network.receiver {
+            Some(r) => {
+                r.get_ref().validate().map_err(|e| {
+                    self.src
+                        .error(Some(r.span()), "network.receiver", "", e.to_string())
+                })?;
+                r.get_ref().clone()
+            }
+            None => ReceiverConfig::default(),
+        };
         if agents.len() == 1 && agents[0].leader.is_none() {
             return Err(self.src.error(
                 None,
@@ -381,13 +455,12 @@ impl Check<'_> {
             guard,
             network: NetworkSpec {
                 impedance,
-                delay: raw.network.delay,
-                loss: raw.network.loss,
-                reconstruction: raw.network.reconstruction,
-                delay_gain: raw.network.delay_gain.unwrap_or(true),
+                links,
+                receiver,
             },
             agents,
             edges,
+            base_dir: std::path::PathBuf::new(),
         })
     }
 

@@ -14,7 +14,7 @@ pub mod summary;
 use crate::observe::{AgentMeta, AgentSample, EdgeMeta, EdgeSample, RunMeta, RunObserver};
 use crate::scenario::{Method, Scenario};
 use agent::V2;
-use coop_network::{ChannelLedger, Link};
+use coop_network::{ChannelLedger, Link, LinkLedger};
 use node::{EndTick, Node};
 use std::time::Instant;
 use summary::{AgentSummary, EdgeSummary, EnergySummary, LinkSummary, Summary};
@@ -37,6 +37,12 @@ pub enum SimError {
     Agent {
         agent: String,
         fault: agent::AgentFault,
+    },
+    #[error("link {from} -> {to}: {message}")]
+    Link {
+        from: String,
+        to: String,
+        message: String,
     },
     #[error("observer: {0:#}")]
     Observer(anyhow::Error),
@@ -105,11 +111,20 @@ pub fn run(
         .map(|(i, a)| Node::new(i, a, scenario))
         .collect::<Result<_, _>>()?;
     // links[e] = [a -> b, b -> a]; the canonical "no delay" is one control period.
-    let mut links: Vec<[Link; 2]> = scenario
-        .edges
-        .iter()
-        .map(|_| [Link::one_period(ts), Link::one_period(ts)])
-        .collect();
+    let mut links: Vec<[Link; 2]> = Vec::with_capacity(scenario.edges.len());
+    for (e, pair) in scenario.network.links.iter().enumerate() {
+        let ends = [scenario.edges[e].a, scenario.edges[e].b];
+        let build = |dir: usize| {
+            pair[dir]
+                .build(ts, &scenario.base_dir)
+                .map_err(|err| SimError::Link {
+                    from: scenario.agents[ends[dir]].name.clone(),
+                    to: scenario.agents[ends[1 - dir]].name.clone(),
+                    message: err.to_string(),
+                })
+        };
+        links.push([build(0)?, build(1)?]);
+    }
     let couplings: Vec<_> = scenario
         .edges
         .iter()
@@ -322,7 +337,7 @@ pub fn run(
         period_s: ts,
         steps,
         integrator: format!("rk4 x{} per period (zero-order hold)", scenario.substeps),
-        links: Vec::<LinkSummary>::new(),
+        links: link_summaries(scenario, &links, &nodes),
     })
 }
 
@@ -365,4 +380,25 @@ impl Progress {
             bar.finish_and_clear();
         }
     }
+}
+
+/// The summary's `links`: each directed link's counters merged with its receiver's.
+fn link_summaries(scenario: &Scenario, links: &[[Link; 2]], nodes: &[Node]) -> Vec<LinkSummary> {
+    let mut out = Vec::with_capacity(2 * links.len());
+    for (e, spec) in scenario.edges.iter().enumerate() {
+        let ends = [spec.a, spec.b];
+        for dir in 0..2 {
+            let (from, to) = (ends[dir], ends[1 - dir]);
+            let Some(receiver) = nodes[to].ends.iter().find(|end| end.edge == e) else {
+                continue;
+            };
+            out.push(LinkSummary::from(LinkLedger::from_parts(
+                &scenario.agents[from].name,
+                &scenario.agents[to].name,
+                links[e][dir].stats(),
+                receiver.stats(),
+            )));
+        }
+    }
+    out
 }

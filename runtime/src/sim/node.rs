@@ -11,8 +11,7 @@ use super::agent::{Agent, AgentFault, V2};
 use crate::scenario::{EdgeSpec, Method, PotentialSpec, Scenario};
 use coop_agents::potentials::{Quadratic, Scaled, ScaledProfile};
 use coop_network::{
-    Coupling, IdaEdgeSide, ReceiveStats, ReconstructionKind, RpbcEdgeSide, Scattering, Side,
-    WavePacket,
+    Coupling, IdaEdgeSide, ReceiveStats, RpbcEdgeSide, Scattering, Side, WavePacket,
 };
 
 /// This node's end of one edge.
@@ -88,19 +87,19 @@ impl End {
                     .as_ref()
                     .map_or(1.0, |r| r.lambda);
                 let s = Side::of(me, other);
-                EndSide::Rpbc(
-                    RpbcEdgeSide::new(
-                        s,
-                        me,
-                        edge as u32,
-                        st,
-                        potential,
-                        s.r_star(lambda, &z_star),
-                        scenario.period_s,
-                        ReconstructionKind::default(),
-                    )
-                    .map_err(|e| fail(e.to_string()))?,
+                let receiver = &scenario.network.receiver;
+                let side = RpbcEdgeSide::new(
+                    s,
+                    me,
+                    edge as u32,
+                    st,
+                    potential,
+                    s.r_star(lambda, &z_star),
+                    scenario.period_s,
+                    receiver.reconstruction,
                 )
+                .map_err(|e| fail(e.to_string()))?;
+                EndSide::Rpbc(side.with_receiver_config(receiver))
             }
             Method::IdaPbc => EndSide::Ida(
                 IdaEdgeSide::new(Side::of(me, other), me, edge as u32, potential, &z_star)

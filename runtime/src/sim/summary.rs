@@ -68,6 +68,30 @@ pub struct LinkSummary {
     pub packets_rejected: u64,
     pub energy_in_j: f64,
     pub energy_out_j: f64,
+    pub packets_duplicated: u64,
+    /// Energy of lost packets, of packets still in flight, and arrived but not released (J).
+    pub energy_lost_j: f64,
+    pub energy_in_transit_j: f64,
+    pub energy_held_back_j: f64,
+}
+
+impl From<coop_network::LinkLedger> for LinkSummary {
+    fn from(l: coop_network::LinkLedger) -> Self {
+        Self {
+            from: l.from,
+            to: l.to,
+            packets_sent: l.packets_sent,
+            packets_lost: l.packets_lost,
+            packets_late: l.packets_late,
+            packets_rejected: l.packets_rejected,
+            energy_in_j: l.energy_in_j,
+            energy_out_j: l.energy_out_j,
+            packets_duplicated: l.packets_duplicated,
+            energy_lost_j: l.energy_lost_j,
+            energy_in_transit_j: l.energy_in_transit_j,
+            energy_held_back_j: l.energy_held_back_j,
+        }
+    }
 }
 
 impl Summary {
@@ -119,6 +143,30 @@ impl Summary {
         }
         if let Some(h) = self.energy.hd_max_increase_per_step_j {
             let _ = writeln!(s, "H_d largest one-step increase: {h:.3e} J");
+        }
+        if !self.links.is_empty()
+            && self.links.iter().any(|l| {
+                l.packets_lost + l.packets_late + l.packets_rejected > 0 || l.energy_in_j > 0.0
+            })
+        {
+            let _ = writeln!(
+                s,
+                "{:<22} {:>8} {:>7} {:>7} {:>9} {:>12} {:>12}",
+                "link", "sent", "lost", "late", "rejected", "E in (J)", "E out (J)"
+            );
+            for l in &self.links {
+                let _ = writeln!(
+                    s,
+                    "{:<22} {:>8} {:>7} {:>7} {:>9} {:>12.4e} {:>12.4e}",
+                    format!("{} -> {}", l.from, l.to),
+                    l.packets_sent,
+                    l.packets_lost,
+                    l.packets_late,
+                    l.packets_rejected,
+                    l.energy_in_j,
+                    l.energy_out_j
+                );
+            }
         }
         if let Some(c) = self.energy.channel_min_j {
             let _ = writeln!(
