@@ -72,9 +72,7 @@ fn bench(c: &mut Criterion) {
             )
         })
     });
-    let ida = IdaPbc::new(GravityCompensation::<3> {
-        damping: Vector::repeat(5.0),
-    });
+    let ida = IdaPbc::new(GravityCompensation::<3>::new(Vector::repeat(5.0)));
     g.bench_function("ida-pbc/planar-arm-3", |b| {
         b.iter(|| {
             ida.torque(

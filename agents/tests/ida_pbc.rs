@@ -216,9 +216,7 @@ fn arm_gravity_compensation_conserves_hd_without_damping() {
     let model = paper_arm();
     let (b, z_star) = (Vector::<2>::new(6.0, 6.0), Vector::<2>::new(0.9, 0.4));
     let q0 = Vector::<3>::new(2.02, -0.59, -1.46);
-    let law0 = IdaPbc::new(GravityCompensation::<3> {
-        damping: Vector::zeros(),
-    });
+    let law0 = IdaPbc::new(GravityCompensation::<3>::new(Vector::zeros()));
     let conserved = closed_loop_hd(&model, &law0, q0, b, z_star, 5e-4, 6000);
     let drift = conserved
         .iter()
@@ -228,9 +226,7 @@ fn arm_gravity_compensation_conserves_hd_without_damping() {
         drift < 1e-7 * conserved[0].abs().max(1.0),
         "Kv = 0: H_d drifted {drift}"
     );
-    let law = IdaPbc::new(GravityCompensation::<3> {
-        damping: Vector::repeat(5.0),
-    });
+    let law = IdaPbc::new(GravityCompensation::<3>::new(Vector::repeat(5.0)));
     let damped = closed_loop_hd(&model, &law, q0, b, z_star, 5e-4, 6000);
     let worst_rise = damped
         .windows(2)
@@ -267,9 +263,7 @@ fn gravity_compensation_equals_the_general_formula() {
         }
     }
     let model = paper_arm();
-    let gc = GravityCompensation::<3> {
-        damping: Vector::repeat(5.0),
-    };
+    let gc = GravityCompensation::<3>::new(Vector::repeat(5.0));
     let (fast, general) = (IdaPbc::new(gc), IdaPbc::new(General(gc)));
     let mut r = rng(23);
     for _ in 0..100 {

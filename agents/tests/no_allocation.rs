@@ -13,33 +13,17 @@ use coop_agents::models::PointMass;
 use coop_agents::plant::{rk4, PlantState};
 use coop_agents::potentials::{EdgePotential, Scaled, ScaledProfile};
 use coop_agents::Vector;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+#[path = "../../tests/src/counting_alloc.rs"]
+mod counting_alloc;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations_during(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
-    f();
-    ALLOCATIONS.load(Ordering::SeqCst) - before
-}
+static GLOBAL: counting_alloc::Counting = counting_alloc::Counting;
 
 #[test]
 fn control_steps_allocate_nothing() {
+    // The counter works.
+    assert!(counting_alloc::allocations_during(|| drop(std::hint::black_box(vec![1u8; 8]))).0 > 0);
     let arm = paper_arm();
     let uav = uav_assumption1();
     let point = PointMass::<2> { mass: 1.0 };
@@ -52,9 +36,7 @@ fn control_steps_allocate_nothing() {
         gain: 6.0,
         profile: ScaledProfile::new(0.05, 0.5).unwrap(),
     };
-    let ida_arm = IdaPbc::new(GravityCompensation::<3> {
-        damping: Vector::repeat(5.0),
-    });
+    let ida_arm = IdaPbc::new(GravityCompensation::<3>::new(Vector::repeat(5.0)));
     let (k1, k2, k3) = UAV_GAINS;
     let ida_uav = IdaPbc::new(UavSolution {
         k1,
@@ -65,9 +47,7 @@ fn control_steps_allocate_nothing() {
         damping: Vector::repeat(1.0),
         j2: UavJ2::Corrected,
     });
-    let ida_point = IdaPbc::new(GravityCompensation::<2> {
-        damping: Vector::repeat(2.0),
-    });
+    let ida_point = IdaPbc::new(GravityCompensation::<2>::new(Vector::repeat(2.0)));
     let rpbc_arm = RPbc {
         lambda: 1.0,
         gamma: 3.0,
@@ -91,7 +71,7 @@ fn control_steps_allocate_nothing() {
         guard: SingularityGuard::default(),
         form: Theorem6Form::Corrected,
     };
-    let n = allocations_during(|| {
+    let (n, ()) = counting_alloc::allocations_during(|| {
         let p = ida_arm.prepare(&arm, &q, &q_dot);
         std::hint::black_box(ida_arm.torque(&arm, &p, &(coop + scaled.gradient(&coop))));
         let qu = Vector::<3>::new(0.8, 1.5, 0.15);

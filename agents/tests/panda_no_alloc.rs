@@ -1,28 +1,15 @@
 //! The Panda model's per-step methods do not allocate: counted with a global allocator wrapper.
-//! (One test in this binary, so no other test thread allocates while it counts.)
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use coop_agents::models::panda::{FlangeHeightPotential, PandaModel};
 use coop_agents::{MechanicalModel, Vector};
 
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+#[path = "../../tests/src/counting_alloc.rs"]
+mod counting_alloc;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: counting_alloc::Counting = counting_alloc::Counting;
 
 #[test]
 fn per_step_methods_do_not_allocate() {
@@ -36,23 +23,25 @@ fn per_step_methods_do_not_allocate() {
     let v = Vector::<7>::from_column_slice(&[0.3, -0.2, 0.5, 0.4, -0.6, 0.2, 0.9]);
     let mut outline = [[0.0; 2]; 9];
 
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    let mut sink = 0.0;
-    for _ in 0..10 {
-        let d = model.dynamics(&q, &v);
-        sink += d.mass[(0, 0)] + d.mass_dot[(1, 1)] + d.coriolis[0] + d.gravity[1];
-        sink += d.flange_jacobian[(0, 0)] + d.flange_jacobian_dot[(0, 0)];
-        sink += model.mass_matrix(&q)[(0, 0)] + model.mass_matrix_dot(&q, &v)[(0, 0)];
-        sink += model.hamiltonian_gradient(&q, &v)[0] + model.kinetic_gradient(&q, &v)[0];
-        sink += model.potential(&q) + model.potential_gradient(&q)[0];
-        sink += model.jacobian(&q)[(0, 0)] + model.jacobian_dot(&q, &v)[(0, 0)];
-        sink += model.end_effector(&q)[0] + model.energy(&q, &v);
-        sink += model.flange_pose(&q).translation.x + model.end_effector_pose(&q).translation.x;
-        sink += model.position_jacobian_dot(&q, &v)[(0, 0)] + model.coriolis(&q, &v)[0];
-        sink += vp.value(&model, &q) + vp.gradient(&model, &q)[0] + vp.hessian(&model, &q)[(0, 0)];
-        sink += model.outline(&q, &mut outline) as f64;
-    }
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    let (allocations, sink) = counting_alloc::allocations_during(|| {
+        let mut sink = 0.0;
+        for _ in 0..10 {
+            let d = model.dynamics(&q, &v);
+            sink += d.mass[(0, 0)] + d.mass_dot[(1, 1)] + d.coriolis[0] + d.gravity[1];
+            sink += d.flange_jacobian[(0, 0)] + d.flange_jacobian_dot[(0, 0)];
+            sink += model.mass_matrix(&q)[(0, 0)] + model.mass_matrix_dot(&q, &v)[(0, 0)];
+            sink += model.hamiltonian_gradient(&q, &v)[0] + model.kinetic_gradient(&q, &v)[0];
+            sink += model.potential(&q) + model.potential_gradient(&q)[0];
+            sink += model.jacobian(&q)[(0, 0)] + model.jacobian_dot(&q, &v)[(0, 0)];
+            sink += model.end_effector(&q)[0] + model.energy(&q, &v);
+            sink += model.flange_pose(&q).translation.x + model.end_effector_pose(&q).translation.x;
+            sink += model.position_jacobian_dot(&q, &v)[(0, 0)] + model.coriolis(&q, &v)[0];
+            sink +=
+                vp.value(&model, &q) + vp.gradient(&model, &q)[0] + vp.hessian(&model, &q)[(0, 0)];
+            sink += model.outline(&q, &mut outline) as f64;
+        }
+        sink
+    });
     assert!(sink.is_finite());
-    assert_eq!(after - before, 0, "allocations in the per-step methods");
+    assert_eq!(allocations, 0, "allocations in the per-step methods");
 }

@@ -10,6 +10,7 @@
 //! and Assumption 1 is an [`IdaPbcSolution`]. The cooperative input is `dVc/dz_i`, the gradient
 //! of the network potential (eq. 24) with respect to this agent's coordinates.
 
+use super::subtask::{NoSubtask, SubtaskPotential};
 use crate::model::{Matrix, MechanicalModel, Vector};
 
 /// A single-agent IDA-PBC solution for model `Mo`.
@@ -153,17 +154,30 @@ impl<S> IdaPbc<S> {
     }
 }
 
-/// Gravity compensation for a fully actuated agent: `Md = M`, `J2 = 0`, `Vs = 0` unless given,
-/// damping `Kv` (Section 6: `Kv = 5 I_3`). The law reduces to
-/// `tau = dV/dq - J^T dVc/dz - Kv q_dot` (algorithms.md 4.3, last paragraph).
+/// Gravity compensation for a fully actuated agent: `Md = M`, `J2 = 0`, damping `Kv`
+/// (Section 6: `Kv = 5 I_3`) and a local potential `Vs` (eq. 12; none by default, Section 7 holds
+/// the Panda's flange height with one). The law reduces to
+/// `tau = dV/dq - dVs/dq - J^T dVc/dz - Kv q_dot` (algorithms.md 4.3, last paragraph).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct GravityCompensation<const N: usize> {
+pub struct GravityCompensation<const N: usize, Vs = NoSubtask> {
     /// Diagonal of `Kv` (N m s / rad).
     pub damping: Vector<N>,
+    /// Local potential `Vs(q)`.
+    pub local: Vs,
 }
 
-impl<const N: usize, const L: usize, Mo: MechanicalModel<N, N, L>> IdaPbcSolution<N, N, L, Mo>
-    for GravityCompensation<N>
+impl<const N: usize> GravityCompensation<N> {
+    /// `Vs = 0`.
+    pub fn new(damping: Vector<N>) -> Self {
+        Self {
+            damping,
+            local: NoSubtask,
+        }
+    }
+}
+
+impl<const N: usize, const L: usize, Mo: MechanicalModel<N, N, L>, Vs: SubtaskPotential<N>>
+    IdaPbcSolution<N, N, L, Mo> for GravityCompensation<N, Vs>
 {
     fn desired_inertia(&self, model: &Mo, q: &Vector<N>) -> Matrix<N, N> {
         model.mass_matrix(q)
@@ -179,11 +193,11 @@ impl<const N: usize, const L: usize, Mo: MechanicalModel<N, N, L>> IdaPbcSolutio
     fn gyroscopic(&self, _q: &Vector<N>, _p: &Vector<N>) -> Matrix<N, N> {
         Matrix::zeros()
     }
-    fn local_potential(&self, _q: &Vector<N>) -> f64 {
-        0.0
+    fn local_potential(&self, q: &Vector<N>) -> f64 {
+        self.local.value(q)
     }
-    fn local_potential_gradient(&self, _q: &Vector<N>) -> Vector<N> {
-        Vector::zeros()
+    fn local_potential_gradient(&self, q: &Vector<N>) -> Vector<N> {
+        self.local.gradient(q)
     }
     fn damping(&self) -> Matrix<N, N> {
         Matrix::from_diagonal(&self.damping)

@@ -86,9 +86,9 @@ where
     match method {
         Method::IdaPbc => {
             let ida = spec.ida.as_ref().expect("validated: ida_pbc present");
-            let law = IdaPbc::new(GravityCompensation::<N> {
-                damping: Vector::<N>::from_column_slice(&ida.kv),
-            });
+            let law = IdaPbc::new(GravityCompensation::<N>::new(
+                Vector::<N>::from_column_slice(&ida.kv),
+            ));
             Box::new(SimAgent::<N, N, _, _>::new(
                 model,
                 law,
