@@ -4,3 +4,5 @@
 //! simulator, recorders, and the real-time agent processes.
 
 pub mod observe;
+pub mod rt;
+pub mod transport;

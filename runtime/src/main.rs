@@ -4,7 +4,11 @@
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "coop", version, about = "Cooperative passivity-based control of heterogeneous robots")]
+#[command(
+    name = "coop",
+    version,
+    about = "Cooperative passivity-based control of heterogeneous robots"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

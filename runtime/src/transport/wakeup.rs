@@ -1,0 +1,129 @@
+//! Wake-up events: a writer rings after it sent, a reader sleeps until rung (or a timeout).
+//! Underneath, an iceoryx2 event service (a counter in shared memory plus one Unix datagram
+//! socket per listener). A wake-up costs ~40 µs in this VM (see baseline-rt.md §5).
+
+use std::time::Duration;
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::prelude::*;
+
+use super::error::TransportError;
+
+/// Builds the two ends of a wake-up event.
+pub struct WakeupBuilder<'n> {
+    node: &'n Node<ipc::Service>,
+    service: String,
+}
+
+/// The ringing end: `ring()` after sending.
+pub struct Ringer {
+    notifier: Notifier<ipc::Service>,
+    service: String,
+}
+
+/// The waiting end: `wait(timeout)` until rung.
+pub struct Waiter {
+    listener: Listener<ipc::Service>,
+    service: String,
+}
+
+impl<'n> WakeupBuilder<'n> {
+    pub(crate) fn new(node: &'n Node<ipc::Service>, service: &str) -> Self {
+        Self {
+            node,
+            service: service.to_string(),
+        }
+    }
+
+    fn factory(
+        &self,
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, TransportError>
+    {
+        let err = |reason: String| TransportError::Service {
+            service: self.service.clone(),
+            reason,
+        };
+        let name = ServiceName::new(&self.service).map_err(|e| err(format!("{e:?}")))?;
+        self.node
+            .service_builder(&name)
+            .event()
+            .max_notifiers(16)
+            .max_listeners(2)
+            .open_or_create()
+            .map_err(|e| err(e.to_string()))
+    }
+
+    /// The ringing end (one per writer).
+    pub fn ringer(self) -> Result<Ringer, TransportError> {
+        let notifier =
+            self.factory()?
+                .notifier_builder()
+                .create()
+                .map_err(|e| TransportError::Port {
+                    service: self.service.clone(),
+                    port: "notifier",
+                    reason: e.to_string(),
+                })?;
+        Ok(Ringer {
+            notifier,
+            service: self.service,
+        })
+    }
+
+    /// The waiting end (one per receiving process).
+    pub fn waiter(self) -> Result<Waiter, TransportError> {
+        let listener =
+            self.factory()?
+                .listener_builder()
+                .create()
+                .map_err(|e| TransportError::Port {
+                    service: self.service.clone(),
+                    port: "listener",
+                    reason: e.to_string(),
+                })?;
+        Ok(Waiter {
+            listener,
+            service: self.service,
+        })
+    }
+}
+
+impl Ringer {
+    /// Wakes the waiter(s). Returns how many listeners were notified.
+    pub fn ring(&self) -> Result<usize, TransportError> {
+        self.notifier.notify().map_err(|e| TransportError::Send {
+            service: self.service.clone(),
+            reason: e.to_string(),
+        })
+    }
+}
+
+impl Waiter {
+    /// Sleeps until rung or `timeout` passed; returns the number of rings collected (0 on
+    /// timeout). Rings that arrived before the call return at once.
+    pub fn wait(&self, timeout: Duration) -> Result<u64, TransportError> {
+        self.listener
+            .timed_wait(|_| {}, timeout)
+            .map_err(|e| self.wait_error(e.to_string()))
+    }
+
+    /// Collects pending rings without sleeping.
+    pub fn try_wait(&self) -> Result<u64, TransportError> {
+        self.listener
+            .try_wait(|_| {})
+            .map_err(|e| self.wait_error(e.to_string()))
+    }
+
+    /// The underlying listener, to attach to a WaitSet.
+    pub fn raw(&self) -> &Listener<ipc::Service> {
+        &self.listener
+    }
+
+    fn wait_error(&self, reason: String) -> TransportError {
+        TransportError::Wait {
+            service: self.service.clone(),
+            reason,
+        }
+    }
+}
