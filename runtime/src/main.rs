@@ -15,11 +15,16 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    /// Latency and jitter measurements (jitter, ipc).
+    Bench(coop_runtime::bench::BenchArgs),
+}
 
 fn main() {
     let cli = Cli::parse();
-    let result: anyhow::Result<()> = match cli.command {};
+    let result: anyhow::Result<()> = match cli.command {
+        Command::Bench(args) => coop_runtime::bench::run(args).map_err(anyhow::Error::from),
+    };
     if let Err(error) = result {
         eprintln!("coop: {error:#}");
         std::process::exit(1);

@@ -54,12 +54,28 @@ fn child_send_waves() {
         .ringing(&names.wake("b").unwrap())
         .sender()
         .unwrap();
+    let ack = node
+        .channel::<u64>(&names.custom("test/ack").unwrap())
+        .keeping_history(1)
+        .receiver()
+        .unwrap();
+    let acked = node.wakeup(&names.wake("a").unwrap()).waiter().unwrap();
     for seq in 0..COUNT {
         assert_eq!(
             tx.send(wave(seq)).unwrap(),
             1,
             "the reader subscribed before we started"
         );
+    }
+    // Samples still queued when their publisher goes away are not delivered (seen with
+    // iceoryx2 0.10): stay alive until the reader confirms. Bounded.
+    let deadline = Instant::now() + BOUND;
+    while ack.try_receive().unwrap().is_none() {
+        assert!(
+            Instant::now() < deadline,
+            "reader confirmed within {BOUND:?}"
+        );
+        acked.wait(Duration::from_millis(200)).unwrap();
     }
 }
 
@@ -74,6 +90,12 @@ fn waves_cross_processes_in_order_and_wake_the_reader() {
         .receiver()
         .unwrap();
     let waiter = node.wakeup(&names.wake("b").unwrap()).waiter().unwrap();
+    let ack = node
+        .channel::<u64>(&names.custom("test/ack").unwrap())
+        .keeping_history(1)
+        .ringing(&names.wake("a").unwrap())
+        .sender()
+        .unwrap();
     let child = spawn_role("child_send_waves", &run);
 
     let mut got = Vec::new();
@@ -85,6 +107,7 @@ fn waves_cross_processes_in_order_and_wake_the_reader() {
             got.push(w);
         }
     }
+    ack.send(got.len() as u64).unwrap();
     let out = child.wait_with_output().unwrap();
     assert!(
         out.status.success(),

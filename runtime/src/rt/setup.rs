@@ -73,10 +73,10 @@ pub fn apply(request: &RtRequest) -> RtSession {
     };
 
     if let Some(cpu) = request.cpu {
-        let exists = core_affinity::get_core_ids()
-            .map(|ids| ids.iter().any(|c| c.id == cpu))
-            .unwrap_or(false);
-        if exists && core_affinity::set_for_current(core_affinity::CoreId { id: cpu }) {
+        // Not checked against the current mask: a child of a pinned process inherits that
+        // mask and may still move to any online CPU. The bound keeps CPU_SET in range.
+        let in_range = cpu < libc::CPU_SETSIZE as usize;
+        if in_range && core_affinity::set_for_current(core_affinity::CoreId { id: cpu }) {
             report.pinned_cpu = Some(cpu);
         } else {
             warn(format!(

@@ -7,6 +7,9 @@
 //! counts as minimums) and a mismatch is an error naming the service and the reason.
 //! A full subscriber buffer drops its oldest sample (iceoryx2 "safe overflow"): size the buffer
 //! for the worst stall, and count sequence numbers in the payload.
+//! Samples still queued for a reader when their sender is dropped (or its process exits) were
+//! not delivered in our tests with iceoryx2 0.10: a sender that must not lose its last samples
+//! stays alive until the reader confirms.
 
 use std::fmt::Debug;
 use std::marker::PhantomData;
