@@ -14,7 +14,12 @@ use super::error::TransportError;
 pub struct WakeupBuilder<'n> {
     node: &'n Node<ipc::Service>,
     service: String,
+    ringers: usize,
 }
+
+/// Ringers an event admits unless told otherwise: one per writer into the process (the
+/// emulator's event gets one per link), so generous.
+pub const DEFAULT_RINGERS: usize = 256;
 
 /// The ringing end: `ring()` after sending.
 pub struct Ringer {
@@ -33,7 +38,15 @@ impl<'n> WakeupBuilder<'n> {
         Self {
             node,
             service: service.to_string(),
+            ringers: DEFAULT_RINGERS,
         }
+    }
+
+    /// At most `n` ringers (default [`DEFAULT_RINGERS`]); whoever creates the event fixes it,
+    /// and opening asks for at least `n`.
+    pub fn ringers(mut self, n: usize) -> Self {
+        self.ringers = n.max(1);
+        self
     }
 
     fn factory(
@@ -48,7 +61,8 @@ impl<'n> WakeupBuilder<'n> {
         self.node
             .service_builder(&name)
             .event()
-            .max_notifiers(16)
+            .max_notifiers(self.ringers)
+            .max_nodes(64)
             .max_listeners(2)
             .open_or_create()
             .map_err(|e| err(e.to_string()))
