@@ -22,6 +22,8 @@ enum Command {
     Sim(commands::sim::SimArgs),
     /// Validate a scenario file without running it.
     Check(commands::check::CheckArgs),
+    /// Latency and jitter measurements (jitter, ipc).
+    Bench(coop_runtime::bench::BenchArgs),
     /// Run a hardware emulator as a process, for end-to-end runs without the robots.
     #[command(subcommand)]
     Emulate(Emulate),
@@ -35,11 +37,14 @@ enum Emulate {
 
 fn main() {
     let cli = Cli::parse();
-    let result = match &cli.command {
-        Command::Sim(args) => commands::sim::run(args),
-        Command::Check(args) => commands::check::run(args),
+    let result = match cli.command {
+        Command::Sim(args) => commands::sim::run(&args),
+        Command::Check(args) => commands::check::run(&args),
+        Command::Bench(args) => {
+            coop_runtime::bench::run(args).map_err(|e| Failure::Runtime(anyhow::Error::from(e)))
+        }
         Command::Emulate(Emulate::Elisa3(args)) => {
-            coop_runtime::emulate_elisa3::run(args.clone()).map_err(Failure::Runtime)
+            coop_runtime::emulate_elisa3::run(args).map_err(Failure::Runtime)
         }
     };
     match result {

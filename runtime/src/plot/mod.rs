@@ -5,6 +5,12 @@
 
 mod figures;
 mod font;
+
+/// Registers the bundled font for plotters' "sans-serif" family (idempotent); every figure of
+/// coop, including `coop bench --plot`, draws text with it.
+pub fn ensure_font() -> Result<(), PlotError> {
+    font::ensure_registered()
+}
 mod history;
 mod recorder;
 
