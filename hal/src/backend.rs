@@ -57,15 +57,35 @@ pub struct JointCommand<const M: usize> {
 #[derive(Debug, thiserror::Error)]
 pub enum BackendError {
     #[error("{backend}: cannot {action} in state {state:?}")]
-    WrongState { backend: &'static str, action: &'static str, state: Lifecycle },
-    #[error("{backend}: link to the robot is silent for {silent_ms:.1} ms (limit {limit_ms:.1} ms)")]
-    LinkSilent { backend: &'static str, silent_ms: f64, limit_ms: f64 },
+    WrongState {
+        backend: &'static str,
+        action: &'static str,
+        state: Lifecycle,
+    },
+    #[error(
+        "{backend}: link to the robot is silent for {silent_ms:.1} ms (limit {limit_ms:.1} ms)"
+    )]
+    LinkSilent {
+        backend: &'static str,
+        silent_ms: f64,
+        limit_ms: f64,
+    },
     #[error("{backend}: command rejected: {reason}")]
-    CommandRejected { backend: &'static str, reason: String },
+    CommandRejected {
+        backend: &'static str,
+        reason: String,
+    },
     #[error("{backend}: robot fault: {reason}")]
-    Fault { backend: &'static str, reason: String },
+    Fault {
+        backend: &'static str,
+        reason: String,
+    },
     #[error("{backend}: {source}")]
-    Io { backend: &'static str, #[source] source: std::io::Error },
+    Io {
+        backend: &'static str,
+        #[source]
+        source: std::io::Error,
+    },
 }
 
 /// A robot as the control loop sees it. `N` configuration coordinates, `M` inputs.

@@ -5,4 +5,5 @@
 //! Panda over FCI, Elisa-3 over the GCtronic radio base station.
 
 pub mod backend;
+pub mod franka;
 pub use backend::{BackendError, ClockSource, JointCommand, JointState, Lifecycle, RobotBackend};

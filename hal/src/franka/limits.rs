@@ -1,0 +1,74 @@
+//! Panda joint limits and libfranka's filter / rate-limiter defaults per protocol version
+//! (hardware.md A.4 and A.7).
+
+use super::wire::ProtocolVersion;
+
+/// Control period (s): `kDeltaT`.
+pub const DELTA_T: f64 = 1e-3;
+/// libfranka's `kLimitEps`: every rate limit is reduced by this.
+pub const LIMIT_EPS: f64 = 1e-3;
+/// `kDefaultCutoffFrequency` (Hz).
+pub const DEFAULT_CUTOFF_HZ: f64 = 100.0;
+/// `kMaxCutoffFrequency` (Hz): at or above this the low-pass filter is off.
+pub const MAX_CUTOFF_HZ: f64 = 1000.0;
+
+/// Joint position and velocity limits, torque and torque-rate limits of the arm.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointLimits {
+    /// rad
+    pub q_min: [f64; 7],
+    /// rad
+    pub q_max: [f64; 7],
+    /// rad/s
+    pub dq_max: [f64; 7],
+    /// N m
+    pub tau_max: [f64; 7],
+    /// N m/s
+    pub dtau_max: [f64; 7],
+}
+
+/// Panda limits (FCI docs `control-parameters-joint-panda.csv`, hardware.md A.7).
+pub const PANDA_LIMITS: JointLimits = JointLimits {
+    q_min: [
+        -2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973,
+    ],
+    q_max: [2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973],
+    dq_max: [2.1750, 2.1750, 2.1750, 2.1750, 2.6100, 2.6100, 2.6100],
+    tau_max: [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0],
+    dtau_max: [1000.0; 7],
+};
+
+/// How libfranka's `control()` treats torques before they go out, for one version.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlDefaults {
+    /// Torque-rate limiting against the state's `tau_J_d` (on in 0.9.x, off from 0.10).
+    pub limit_rate: bool,
+    /// First-order low-pass cutoff (Hz); >= [`MAX_CUTOFF_HZ`] disables it.
+    pub cutoff_hz: f64,
+}
+
+impl ControlDefaults {
+    /// libfranka's defaults for the client library that speaks `version`:
+    /// 0.9.x (v5) `limit_rate = true`, 0.21 (v10) `limit_rate = false`; cutoff 100 Hz in both.
+    pub const fn for_version(version: ProtocolVersion) -> Self {
+        match version {
+            ProtocolVersion::V5 => ControlDefaults {
+                limit_rate: true,
+                cutoff_hz: DEFAULT_CUTOFF_HZ,
+            },
+            ProtocolVersion::V10 => ControlDefaults {
+                limit_rate: false,
+                cutoff_hz: DEFAULT_CUTOFF_HZ,
+            },
+        }
+    }
+}
+
+/// The torque-rate limit the rate limiter uses: `dtau_max - kLimitEps` (999.999 N m/s).
+pub fn rate_limiter_dtau(limits: &JointLimits) -> [f64; 7] {
+    let mut out = limits.dtau_max;
+    for v in out.iter_mut() {
+        *v -= LIMIT_EPS;
+    }
+    out
+}

@@ -1,0 +1,25 @@
+//! Franka Panda / FR3 over the Franka Control Interface (FCI).
+//!
+//! * [`wire`]: byte-exact codecs of protocol versions 5 (Panda, libfranka 0.9.x) and 10 (FR3,
+//!   libfranka 0.21.x).
+//! * [`limits`], [`torque_guard`]: libfranka's filter and rate-limiter defaults, coop's checks.
+//! * [`client`]: a libfranka-style client ([`Robot`]) and its deadline [`watchdog`].
+//! * [`backend`]: [`PandaFci`], the client as a [`crate::RobotBackend`].
+//! * [`emulator`]: an FCI server backed by a simulated arm, for tests and `coop emulate panda`.
+
+pub mod limits;
+pub mod torque_guard;
+pub mod wire;
+
+pub use wire::{ProtocolVersion, RobotCommand, RobotState};
+pub mod client;
+pub mod error;
+mod tcp_channel;
+pub mod watchdog;
+
+pub use client::{ConnectOptions, ControlSummary, Robot, Torques};
+pub use error::FrankaError;
+pub mod backend;
+pub mod emulator;
+
+pub use backend::PandaFci;

@@ -1,0 +1,109 @@
+//! The 41 robot error flags (`errors` / `reflex_reason` in the state), same names and order in
+//! versions 5 and 10 (hardware.md A.2; fci-fr3.md 5.1).
+
+/// Number of error flags.
+pub const ERROR_COUNT: usize = 41;
+
+/// Flag names in wire order (libfranka's `Errors` member names).
+pub const ERROR_NAMES: [&str; ERROR_COUNT] = [
+    "joint_position_limits_violation",
+    "cartesian_position_limits_violation",
+    "self_collision_avoidance_violation",
+    "joint_velocity_violation",
+    "cartesian_velocity_violation",
+    "force_control_safety_violation",
+    "joint_reflex",
+    "cartesian_reflex",
+    "max_goal_pose_deviation_violation",
+    "max_path_pose_deviation_violation",
+    "cartesian_velocity_profile_safety_violation",
+    "joint_position_motion_generator_start_pose_invalid",
+    "joint_motion_generator_position_limits_violation",
+    "joint_motion_generator_velocity_limits_violation",
+    "joint_motion_generator_velocity_discontinuity",
+    "joint_motion_generator_acceleration_discontinuity",
+    "cartesian_position_motion_generator_start_pose_invalid",
+    "cartesian_motion_generator_elbow_limit_violation",
+    "cartesian_motion_generator_velocity_limits_violation",
+    "cartesian_motion_generator_velocity_discontinuity",
+    "cartesian_motion_generator_acceleration_discontinuity",
+    "cartesian_motion_generator_elbow_sign_inconsistent",
+    "cartesian_motion_generator_start_elbow_invalid",
+    "force_controller_desired_force_tolerance_violation",
+    "start_elbow_sign_inconsistent",
+    "communication_constraints_violation",
+    "power_limit_violation",
+    "cartesian_motion_generator_joint_position_limits_violation",
+    "cartesian_motion_generator_joint_velocity_limits_violation",
+    "cartesian_motion_generator_joint_velocity_discontinuity",
+    "cartesian_motion_generator_joint_acceleration_discontinuity",
+    "cartesian_position_motion_generator_invalid_frame",
+    "controller_torque_discontinuity",
+    "joint_p2p_insufficient_torque_for_planning",
+    "tau_J_range_violation",
+    "instability_detected",
+    "joint_move_in_wrong_direction",
+    "cartesian_spline_motion_generator_violation",
+    "joint_via_motion_generator_planning_joint_limit_violation",
+    "base_acceleration_initialization_timeout",
+    "base_acceleration_invalid_reading",
+];
+
+/// Indices of the flags the emulator raises.
+pub mod index {
+    pub const JOINT_POSITION_LIMITS_VIOLATION: usize = 0;
+    pub const JOINT_VELOCITY_VIOLATION: usize = 3;
+    pub const COMMUNICATION_CONSTRAINTS_VIOLATION: usize = 25;
+    pub const CONTROLLER_TORQUE_DISCONTINUITY: usize = 32;
+    pub const TAU_J_RANGE_VIOLATION: usize = 34;
+}
+
+/// A set of error flags.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ErrorFlags(pub [bool; ERROR_COUNT]);
+
+impl Default for ErrorFlags {
+    fn default() -> Self {
+        ErrorFlags::NONE
+    }
+}
+
+impl ErrorFlags {
+    /// No flag set.
+    pub const NONE: ErrorFlags = ErrorFlags([false; ERROR_COUNT]);
+
+    /// True if any flag is set.
+    pub fn any(&self) -> bool {
+        self.0.iter().any(|f| *f)
+    }
+
+    /// Set flag `i` (an index from [`index`]).
+    pub fn set(&mut self, i: usize) {
+        if let Some(f) = self.0.get_mut(i) {
+            *f = true;
+        }
+    }
+
+    /// Names of the set flags.
+    pub fn names(&self) -> impl Iterator<Item = &'static str> + '_ {
+        self.0
+            .iter()
+            .zip(ERROR_NAMES.iter())
+            .filter(|(f, _)| **f)
+            .map(|(_, n)| *n)
+    }
+}
+
+/// Prints like libfranka: `["name_a", "name_b"]`.
+impl std::fmt::Display for ErrorFlags {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "[")?;
+        for (i, name) in self.names().enumerate() {
+            if i > 0 {
+                write!(f, ", ")?;
+            }
+            write!(f, "\"{name}\"")?;
+        }
+        write!(f, "]")
+    }
+}
