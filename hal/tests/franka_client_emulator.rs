@@ -1,12 +1,14 @@
 //! coop's FCI client against the FCI emulator over real loopback sockets, both versions.
 
+#![allow(clippy::needless_range_loop, clippy::err_expect)]
+
 mod franka_support;
 
 use std::time::Duration;
 
 use coop_hal::franka::emulator::{spawn, EmulatorConfig, VersionPolicy, READY_POSE};
 use coop_hal::franka::{ConnectOptions, FrankaError, ProtocolVersion, Robot, Torques};
-use franka_support::{hold_torque, TestArm};
+use franka_support::{hold_torque, options, TestArm};
 
 fn tolerance(version: ProtocolVersion) -> f64 {
     match version {
@@ -33,7 +35,7 @@ fn hold_for(robot: &mut Robot, cycles: u64) -> coop_hal::franka::ControlSummary 
 fn client_holds_pose_over_v5_and_v10() {
     let emulator = spawn(EmulatorConfig::loopback(0), TestArm::default()).unwrap();
     for version in [ProtocolVersion::V5, ProtocolVersion::V10] {
-        let mut robot = Robot::connect(emulator.local_addr(), version).unwrap();
+        let mut robot = Robot::connect_with(emulator.local_addr(), version, options()).unwrap();
         assert_eq!(robot.server_version(), version.number());
         let s = robot.read_once().unwrap();
         for j in 0..7 {
@@ -70,7 +72,7 @@ fn version_mismatch_names_both_versions() {
     let mut config = EmulatorConfig::loopback(0);
     config.version = VersionPolicy::Fixed(ProtocolVersion::V10);
     let emulator = spawn(config, TestArm::default()).unwrap();
-    let err = Robot::connect(emulator.local_addr(), ProtocolVersion::V5)
+    let err = Robot::connect_with(emulator.local_addr(), ProtocolVersion::V5, options())
         .err()
         .expect("must fail");
     match &err {
@@ -135,7 +137,8 @@ fn udp_silence_is_a_timeout() {
 #[test]
 fn reflex_is_reported_and_recovered() {
     let emulator = spawn(EmulatorConfig::loopback(0), TestArm::default()).unwrap();
-    let mut robot = Robot::connect(emulator.local_addr(), ProtocolVersion::V10).unwrap();
+    let mut robot =
+        Robot::connect_with(emulator.local_addr(), ProtocolVersion::V10, options()).unwrap();
     // Full torque on joint 7 spins it past its velocity limit: the robot aborts.
     let err = robot
         .control_torques(|_, _| {
@@ -166,7 +169,8 @@ fn reflex_is_reported_and_recovered() {
 #[test]
 fn nan_never_reaches_the_wire_and_stops_the_motion() {
     let emulator = spawn(EmulatorConfig::loopback(0), TestArm::default()).unwrap();
-    let mut robot = Robot::connect(emulator.local_addr(), ProtocolVersion::V5).unwrap();
+    let mut robot =
+        Robot::connect_with(emulator.local_addr(), ProtocolVersion::V5, options()).unwrap();
     let mut n = 0;
     let err = robot
         .control_torques(|_, _| {
@@ -198,7 +202,8 @@ fn nan_never_reaches_the_wire_and_stops_the_motion() {
 #[test]
 fn watchdog_stops_a_controller_that_overruns() {
     let emulator = spawn(EmulatorConfig::loopback(0), TestArm::default()).unwrap();
-    let mut robot = Robot::connect(emulator.local_addr(), ProtocolVersion::V10).unwrap();
+    let mut robot =
+        Robot::connect_with(emulator.local_addr(), ProtocolVersion::V10, options()).unwrap();
     let err = robot
         .control_torques(|_, _| {
             // Simulated heavy computation: 700 us of work against a 500 us budget.

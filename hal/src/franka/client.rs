@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 
 use super::error::FrankaError;
 use super::limits::{ControlDefaults, JointLimits, PANDA_LIMITS};
+use super::realtime::{set_current_thread_fifo, RealtimeConfig};
 use super::tcp_channel::TcpChannel;
 use super::torque_guard::{GuardStats, TorqueGuard};
 use super::watchdog::{DeadlineWatchdog, WatchdogConfig};
@@ -48,6 +49,8 @@ pub struct ConnectOptions {
     pub control: Option<ControlDefaults>,
     /// Deadline watchdog of the torque loop.
     pub watchdog: WatchdogConfig,
+    /// Real-time priority of the thread that starts a torque motion.
+    pub realtime: RealtimeConfig,
 }
 
 impl Default for ConnectOptions {
@@ -58,6 +61,7 @@ impl Default for ConnectOptions {
             limits: PANDA_LIMITS,
             control: None,
             watchdog: WatchdogConfig::default(),
+            realtime: RealtimeConfig::Enforce,
         }
     }
 }
@@ -388,6 +392,12 @@ impl Robot {
     pub fn start_torque_control(&mut self) -> Result<RobotState, FrankaError> {
         if self.motion.is_some() {
             return Err(FrankaError::WrongState("a motion is already running"));
+        }
+        // Like libfranka's control loop: the thread that runs the motion goes SCHED_FIFO.
+        if let Err(e) = set_current_thread_fifo(0) {
+            if self.options.realtime == RealtimeConfig::Enforce {
+                return Err(FrankaError::Realtime { source: e });
+            }
         }
         let request = MoveRequest::torque_control(self.version);
         let generator = match self.version {

@@ -54,6 +54,11 @@ pub enum FrankaError {
     DeadlineMissed { consecutive: u32, budget_us: u64 },
     #[error("{0}")]
     WrongState(&'static str),
+    #[error("cannot set real-time (SCHED_FIFO) priority for the control thread: {source}; run with privileges or use RealtimeConfig::Ignore")]
+    Realtime {
+        #[source]
+        source: std::io::Error,
+    },
 }
 
 impl FrankaError {

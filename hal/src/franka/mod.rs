@@ -8,6 +8,7 @@
 //! * [`emulator`]: an FCI server backed by a simulated arm, for tests and `coop emulate panda`.
 
 pub mod limits;
+pub mod realtime;
 pub mod torque_guard;
 pub mod wire;
 

@@ -3,6 +3,8 @@
 //! magnitude within `tau_max`, rate within `dtau_max`, and the measured joint state within the
 //! position and velocity limits. Allocation-free; called once per 1 ms cycle.
 
+#![allow(clippy::needless_range_loop)] // seven joints indexed in parallel arrays
+
 use super::limits::{rate_limiter_dtau, ControlDefaults, JointLimits, DELTA_T, MAX_CUTOFF_HZ};
 use super::wire::RobotState;
 
@@ -70,7 +72,7 @@ impl TorqueGuard {
     pub fn check_state(&self, state: &RobotState) -> Result<(), GuardError> {
         for j in 0..7 {
             let (q, min, max) = (state.q[j], self.limits.q_min[j], self.limits.q_max[j]);
-            if !(q >= min && q <= max) {
+            if q.is_nan() || q < min || q > max {
                 return Err(GuardError::JointPosition {
                     joint: j,
                     value: q,
@@ -79,7 +81,7 @@ impl TorqueGuard {
                 });
             }
             let (dq, dq_max) = (state.dq[j], self.limits.dq_max[j]);
-            if !(dq.abs() <= dq_max) {
+            if dq.is_nan() || dq.abs() > dq_max {
                 return Err(GuardError::JointVelocity {
                     joint: j,
                     value: dq,

@@ -5,6 +5,8 @@
 
 use coop_agents::{Matrix, MechanicalModel, Vector};
 use coop_hal::franka::emulator::FlangePose;
+use coop_hal::franka::realtime::RealtimeConfig;
+use coop_hal::franka::ConnectOptions;
 
 #[derive(Clone, Debug)]
 pub struct TestArm {
@@ -90,4 +92,12 @@ pub fn hold_torque(q0: &[f64; 7], q: &[f64; 7], dq: &[f64; 7]) -> [f64; 7] {
         t[j] = K[j] * (q0[j] - q[j]) - D[j] * dq[j];
     }
     t
+}
+
+/// Client options for tests: real-time priority tried, not required (CI may lack privileges).
+pub fn options() -> ConnectOptions {
+    ConnectOptions {
+        realtime: RealtimeConfig::Ignore,
+        ..ConnectOptions::default()
+    }
 }

@@ -34,6 +34,13 @@ use super::wire::ProtocolVersion;
 /// The URDF served in reply to GetRobotModel (v10).
 pub const PANDA_FCI_URDF: &str = include_str!("panda_fci.urdf");
 
+/// The simulated Panda: the model of the URDF the emulator serves (franka_description inertials,
+/// hand welded to link 7).
+pub fn panda_model(
+) -> Result<coop_agents::models::panda::PandaModel, coop_agents::models::panda::PandaModelError> {
+    coop_agents::models::panda::PandaModel::from_urdf_str(PANDA_FCI_URDF, "panda_fci.urdf")
+}
+
 /// libfranka's communication-test start pose (hardware.md A.3), rad.
 pub const READY_POSE: [f64; 7] = [
     0.0,

@@ -1,7 +1,8 @@
 <?xml version="1.0" ?>
 <!-- coop FCI emulator: the Panda URDF of /work/shared/data/panda (franka_ros, Apache-2.0, see that
-     directory's LICENSE) with one <position_based_velocity_limits> per arm joint added, because
-     libfranka 0.21 requires it in the GetRobotModel reply (fci-fr3.md 2.3). The added
+     directory's LICENSE) with one <position_based_velocity_limits> per joint added (arm and fingers: libfranka 0.21.3
+     checks every joint whose name contains "joint1".."joint7", so panda_finger_joint1 needs one
+     too), because libfranka 0.21 requires them in the GetRobotModel reply (fci-fr3.md 2.3). The added
      deceleration limits are the Panda's joint acceleration limits (hardware.md A.7) and the
      0.30 rad/s offsets are the emulator's choice: Franka publishes no such values for the Panda. -->
 <!-- =================================================================================== -->
@@ -349,6 +350,7 @@
         <origin rpy="0 0 0" xyz="0 0 0.0584"/>
         <axis xyz="0 1 0"/>
         <limit effort="100" lower="0.0" upper="0.04" velocity="0.2"/>
+        <position_based_velocity_limits deceleration_limit="1.0" velocity_offset="0.05"/>
         <dynamics damping="0.3"/>
     </joint>
     <joint name="panda_finger_joint2" type="prismatic">
@@ -357,6 +359,7 @@
         <origin rpy="0 0 0" xyz="0 0 0.0584"/>
         <axis xyz="0 -1 0"/>
         <limit effort="100" lower="0.0" upper="0.04" velocity="0.2"/>
+        <position_based_velocity_limits deceleration_limit="1.0" velocity_offset="0.05"/>
         <mimic joint="panda_finger_joint1"/>
         <dynamics damping="0.3"/>
     </joint>

@@ -15,6 +15,8 @@
 //!   answers the Move ReflexAborted. AutomaticErrorRecovery clears it.
 //! * A finished flag ends the motion: robot mode Idle, then Move Success.
 
+#![allow(clippy::needless_range_loop)] // seven joints indexed in parallel arrays
+
 use coop_agents::MechanicalModel;
 
 use super::link_stats::LinkStats;
@@ -409,5 +411,17 @@ impl<M: MechanicalModel<7, 7, 2> + FlangePose> EmulatedRobot<M> {
         }
         s.errors = self.errors;
         s.reflex_reason = self.reflex_reason;
+    }
+}
+
+/// The Panda reports its flange pose as `O_T_EE` (the emulator's `F_T_EE` is the identity).
+impl FlangePose for coop_agents::models::panda::PandaModel {
+    fn flange_pose(&self, q: &[f64; 7]) -> Option<[f64; 16]> {
+        let t = self
+            .flange_pose(&coop_agents::Vector::<7>::from(*q))
+            .to_homogeneous();
+        let mut out = [0.0; 16];
+        out.copy_from_slice(t.as_slice());
+        Some(out)
     }
 }

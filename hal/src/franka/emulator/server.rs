@@ -112,6 +112,8 @@ pub fn run<M: MechanicalModel<7, 7, 2> + FlangePose>(
     live: &Arc<LiveCounters>,
 ) -> std::io::Result<EmulatorReport> {
     listener.set_nonblocking(true)?;
+    // The robot's controller is a real-time system; get as close as this machine allows.
+    let _ = crate::franka::realtime::set_current_thread_fifo(5);
     let udp = UdpSocket::bind(SocketAddr::new(config.bind, 0))?;
     udp.set_nonblocking(true)?;
     let initial_version = match config.version {

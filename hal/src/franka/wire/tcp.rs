@@ -242,7 +242,8 @@ pub struct Load {
     pub I_load: [f64; 9],
 }
 
-/// A request as the server sees it.
+/// A request as the server sees it (decoded once per TCP message, off the 1 kHz path).
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Request {
     Connect {

@@ -1,0 +1,56 @@
+//! `coop emulate panda`: an FCI server backed by the simulated Panda, for libfranka (v10, e.g.
+//! pylibfranka 0.21) or coop's client (v5 or v10). Prints the JSON report when it ends.
+
+use std::net::IpAddr;
+use std::time::Duration;
+
+use anyhow::Context;
+use coop_hal::franka::emulator::{panda_model, run_blocking, EmulatorConfig, VersionPolicy};
+use coop_hal::franka::ProtocolVersion;
+
+/// Arguments of `coop emulate panda`.
+#[derive(clap::Args, Debug)]
+pub struct EmulatePandaArgs {
+    /// Address to bind (libfranka connects to <address>:1337).
+    #[arg(long, default_value = "127.0.0.1")]
+    pub bind: IpAddr,
+    /// TCP command port.
+    #[arg(long, default_value_t = 1337)]
+    pub port: u16,
+    /// Protocol version to speak: 5 (Panda, libfranka 0.9.x) or 10 (FR3, libfranka 0.21).
+    /// Without it, the emulator answers each client in the version it asks for.
+    #[arg(long, value_parser = ["5", "10"])]
+    pub version: Option<String>,
+    /// Stop after this many seconds (default: run until killed).
+    #[arg(long)]
+    pub duration: Option<f64>,
+}
+
+/// Run the emulator; the report goes to stdout as one JSON line.
+pub fn run(args: &EmulatePandaArgs) -> anyhow::Result<()> {
+    let mut config = EmulatorConfig::loopback(args.port);
+    config.bind = args.bind;
+    config.version = match args.version.as_deref() {
+        Some("5") => VersionPolicy::Fixed(ProtocolVersion::V5),
+        Some("10") => VersionPolicy::Fixed(ProtocolVersion::V10),
+        _ => VersionPolicy::Auto,
+    };
+    if let Some(s) = args.duration {
+        anyhow::ensure!(
+            s.is_finite() && s > 0.0,
+            "--duration must be a positive number of seconds, got {s}"
+        );
+        config.duration = Some(Duration::from_secs_f64(s));
+    }
+    let model = panda_model().context("loading the bundled Panda URDF")?;
+    eprintln!(
+        "coop: FCI emulator (simulated Panda, {}) on {}:{}, version {}",
+        coop_agents::MechanicalModel::kind(&model),
+        args.bind,
+        args.port,
+        args.version.as_deref().unwrap_or("5 or 10")
+    );
+    let report = run_blocking(config, model).context("FCI emulator")?;
+    println!("{}", report.summary_json());
+    Ok(())
+}
