@@ -1,5 +1,9 @@
 //! `coop emulate panda`: an FCI server backed by the simulated Panda, for libfranka (v10, e.g.
 //! pylibfranka 0.21) or coop's client (v5 or v10). Prints the JSON report when it ends.
+//!
+//! Use a release build (`cargo run --release -p coop-runtime -- emulate panda`): in a debug
+//! build one RK4 step of the Panda model takes longer than 1 ms, and the emulator then stretches
+//! its period (reported as `overrun_cycles`) rather than drop the client's commands.
 
 use std::net::IpAddr;
 use std::time::Duration;

@@ -165,6 +165,9 @@ pub struct EmulatorReport {
     pub protocol_errors: Vec<String>,
     /// Joint configuration at the end (rad).
     pub final_q: [f64; 7],
+    /// Cycles that took longer than one period (the emulator then stretched its period; in a
+    /// debug build the Panda's RK4 alone can exceed 1 ms).
+    pub overrun_cycles: u64,
 }
 
 impl EmulatorReport {
@@ -188,9 +191,10 @@ impl EmulatorReport {
             .map(|e| format!("{e:?}"))
             .collect();
         format!(
-            "{{\"duration_s\":{:.3},\"success_rate\":{:.5},\"sessions\":[{}],\"rejected_versions\":{:?},\"protocol_errors\":[{}]}}",
+            "{{\"duration_s\":{:.3},\"success_rate\":{:.5},\"overrun_cycles\":{},\"sessions\":[{}],\"rejected_versions\":{:?},\"protocol_errors\":[{}]}}",
             self.duration.as_secs_f64(),
             self.success_rate(),
+            self.overrun_cycles,
             sessions.join(","),
             self.rejected_versions,
             errors.join(",")

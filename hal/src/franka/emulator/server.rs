@@ -267,14 +267,15 @@ pub fn run<M: MechanicalModel<7, 7, 2> + FlangePose>(
         live.motions_ended
             .store(robot.motions_ended_total, Ordering::Relaxed);
 
-        // 5. Pace at 1 kHz on absolute deadlines; after a long stall, resynchronise.
-        next += period;
-        let now = Instant::now();
-        if next > now {
-            std::thread::sleep(next - now);
-        } else if now - next > Duration::from_millis(50) {
-            next = now;
+        // 5. Pace at 1 kHz on absolute deadlines, but never give the client less than one
+        //    period after a state to answer it: when a cycle overruns (slow machine, debug
+        //    build) the emulator slows down instead of counting the client's commands as lost.
+        let sent_at = Instant::now();
+        if sent_at > next + period {
+            report.overrun_cycles += 1;
         }
+        next = (next + period).max(sent_at + period);
+        std::thread::sleep(next - sent_at);
     }
 
     if let Some(s) = session.take() {
