@@ -7,6 +7,9 @@ then runs joint-impedance torque control holding the start pose for --seconds of
 the robot's 1 kHz, and prints one JSON object on stdout:
 
   initial_q, initial_time_ms   the state read before control (the emulator's, if it is one)
+  libfranka_gravity            g(q) from libfranka's load_model() (Pinocchio on the served URDF)
+  gravity_error                max |g - (tau_J - tau_J_d)|: libfranka's model vs the server's
+                               gravity compensation (N m)
   count                        control cycles run (readOnce/writeOnce pairs)
   robot_ms                     robot time covered by the loop (message_id difference)
   success_rate_mean/min/last   the robot's control_command_success_rate seen in the loop
@@ -36,6 +39,11 @@ def main():
     state = robot.read_once()
     q_start = list(state.q)
     initial_time_ms = round(state.time.to_sec() * 1000.0)
+    # libfranka's own model (Pinocchio on the URDF the server sends in GetRobotModel) against the
+    # gravity the server compensates: tau_J - tau_J_d = g(q) at rest.
+    model = robot.load_model()
+    gravity = model.gravity(state)
+    gravity_error = max(abs(g - (tj - tjd)) for g, tj, tjd in zip(gravity, state.tau_J, state.tau_J_d))
     robot.set_collision_behavior([20.0] * 7, [20.0] * 7, [20.0] * 6, [20.0] * 6)
     robot.set_joint_impedance([3000.0, 3000.0, 3000.0, 2500.0, 2500.0, 2000.0, 2000.0])
     robot.set_cartesian_impedance([3000.0, 3000.0, 3000.0, 300.0, 300.0, 300.0])
@@ -71,6 +79,8 @@ def main():
         "initial_q": q_start,
         "initial_time_ms": initial_time_ms,
         "initial_O_ddP_O": list(state.O_ddP_O),
+        "libfranka_gravity": list(gravity),
+        "gravity_error": gravity_error,
         "count": count,
         "robot_ms": last_ms - t0_ms,
         "success_rate_mean": sum(rates) / len(rates) if rates else 0.0,

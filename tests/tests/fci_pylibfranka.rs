@@ -141,6 +141,12 @@ fn pylibfranka_drives_the_emulator_and_coop_client_too() {
         .map(|v| v.as_f64().unwrap())
         .collect();
     assert!((g[2] + 9.81).abs() < 1e-5, "O_ddP_O {g:?}");
+    // libfranka's own model of the served URDF agrees with the gravity the emulator compensates.
+    assert!(
+        py["gravity_error"].as_f64().unwrap() < 1e-4,
+        "gravity mismatch {}",
+        py["gravity_error"]
+    );
     assert!(py["robot_ms"].as_f64().unwrap() >= 5000.0);
     assert!(
         py["count"].as_u64().unwrap() >= 4750,
