@@ -6,6 +6,10 @@
 //! * [`client`]: a libfranka-style client ([`Robot`]) and its deadline [`watchdog`].
 //! * [`backend`]: [`PandaFci`], the client as a [`crate::RobotBackend`].
 //! * [`emulator`]: an FCI server backed by a simulated arm, for tests and `coop emulate panda`.
+//!
+//! Commanded torques exclude gravity (libfranka semantics): see [`backend`]. Decisions (why not
+//! the `franka-rs` crate), what was verified against the real libfranka 0.21.3 and where the
+//! notes disagree with its source: `NOTES.md` in this directory.
 
 pub mod limits;
 pub mod realtime;
