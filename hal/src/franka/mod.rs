@@ -11,20 +11,18 @@
 //! the `franka-rs` crate), what was verified against the real libfranka 0.21.3 and where the
 //! notes disagree with its source: `NOTES.md` in this directory.
 
+pub mod backend;
+pub mod client;
+pub mod emulator;
+pub mod error;
 pub mod limits;
 pub mod realtime;
+mod tcp_channel;
 pub mod torque_guard;
+pub mod watchdog;
 pub mod wire;
 
-pub use wire::{ProtocolVersion, RobotCommand, RobotState};
-pub mod client;
-pub mod error;
-mod tcp_channel;
-pub mod watchdog;
-
+pub use backend::PandaFci;
 pub use client::{ConnectOptions, ControlSummary, Robot, Torques};
 pub use error::FrankaError;
-pub mod backend;
-pub mod emulator;
-
-pub use backend::PandaFci;
+pub use wire::{ProtocolVersion, RobotCommand, RobotState};
