@@ -9,6 +9,8 @@ use std::net::IpAddr;
 use std::time::Duration;
 
 use anyhow::Context;
+
+use crate::commands::Failure;
 use coop_hal::franka::emulator::{panda_model, run_blocking, EmulatorConfig, VersionPolicy};
 use coop_hal::franka::ProtocolVersion;
 
@@ -31,7 +33,7 @@ pub struct EmulatePandaArgs {
 }
 
 /// Run the emulator; the report goes to stdout as one JSON line.
-pub fn run(args: &EmulatePandaArgs) -> anyhow::Result<()> {
+pub fn run(args: &EmulatePandaArgs) -> Result<(), Failure> {
     let mut config = EmulatorConfig::loopback(args.port);
     config.bind = args.bind;
     config.version = match args.version.as_deref() {
@@ -40,10 +42,11 @@ pub fn run(args: &EmulatePandaArgs) -> anyhow::Result<()> {
         _ => VersionPolicy::Auto,
     };
     if let Some(s) = args.duration {
-        anyhow::ensure!(
-            s.is_finite() && s > 0.0,
-            "--duration must be a positive number of seconds, got {s}"
-        );
+        if !(s.is_finite() && s > 0.0) {
+            return Err(Failure::BadInput(anyhow::anyhow!(
+                "--duration must be a positive number of seconds, got {s}"
+            )));
+        }
         config.duration = Some(Duration::from_secs_f64(s));
     }
     let model = panda_model().context("loading the bundled Panda URDF")?;

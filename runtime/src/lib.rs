@@ -3,5 +3,10 @@
 //! The `coop` command line and everything that runs: scenario files, the deterministic
 //! simulator, recorders, and the real-time agent processes.
 
+pub mod commands;
 pub mod emulate_panda;
 pub mod observe;
+pub mod plot;
+pub mod record;
+pub mod scenario;
+pub mod sim;

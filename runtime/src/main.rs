@@ -1,7 +1,9 @@
-//! The `coop` command line. Each subcommand lives in its own module of the library; this file only
-//! parses arguments and maps errors to exit codes (2 = bad input, 1 = failure at run time).
+//! The `coop` command line. Each subcommand lives in its own module of the library
+//! (`coop_runtime::commands`); this file only parses arguments and maps failures to exit codes:
+//! 2 = bad input (a scenario file, an argument), 1 = failure while running.
 
 use clap::{Parser, Subcommand};
+use coop_runtime::commands::{self, Failure};
 use coop_runtime::emulate_panda;
 
 #[derive(Parser)]
@@ -17,6 +19,10 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run a scenario in the deterministic simulator.
+    Sim(commands::sim::SimArgs),
+    /// Validate a scenario file without running it.
+    Check(commands::check::CheckArgs),
     /// Emulate a robot over its real wire protocol.
     #[command(subcommand)]
     Emulate(Emulate),
@@ -30,11 +36,20 @@ enum Emulate {
 
 fn main() {
     let cli = Cli::parse();
-    let result: anyhow::Result<()> = match cli.command {
-        Command::Emulate(Emulate::Panda(args)) => emulate_panda::run(&args),
+    let result = match &cli.command {
+        Command::Sim(args) => commands::sim::run(args),
+        Command::Check(args) => commands::check::run(args),
+        Command::Emulate(Emulate::Panda(args)) => emulate_panda::run(args),
     };
-    if let Err(error) = result {
-        eprintln!("coop: {error:#}");
-        std::process::exit(1);
+    match result {
+        Ok(()) => {}
+        Err(Failure::BadInput(e)) => {
+            eprintln!("coop: {e:#}");
+            std::process::exit(2);
+        }
+        Err(Failure::Runtime(e)) => {
+            eprintln!("coop: {e:#}");
+            std::process::exit(1);
+        }
     }
 }
