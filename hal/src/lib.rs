@@ -6,4 +6,5 @@
 
 pub mod backend;
 pub mod elisa3;
+pub mod franka;
 pub use backend::{BackendError, ClockSource, JointCommand, JointState, Lifecycle, RobotBackend};

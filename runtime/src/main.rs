@@ -33,6 +33,8 @@ enum Command {
 enum Emulate {
     /// GCtronic radio base station with simulated Elisa-3 robots, on a Unix datagram socket.
     Elisa3(coop_runtime::emulate_elisa3::EmulateElisa3Args),
+    /// Franka Panda FCI server (protocol v5 / v10) backed by the simulated Panda.
+    Panda(coop_runtime::emulate_panda::EmulatePandaArgs),
 }
 
 fn main() {
@@ -46,6 +48,7 @@ fn main() {
         Command::Emulate(Emulate::Elisa3(args)) => {
             coop_runtime::emulate_elisa3::run(args).map_err(Failure::Runtime)
         }
+        Command::Emulate(Emulate::Panda(args)) => coop_runtime::emulate_panda::run(&args),
     };
     match result {
         Ok(()) => {}
