@@ -134,3 +134,18 @@ fn arm_tip_and_gravity_match_the_paper_geometry() {
     assert_eq!(outline[0], [0.3, -0.2]);
     assert!((outline[3][0] - tip[0]).abs() < 1e-14 && (outline[3][1] - tip[1]).abs() < 1e-14);
 }
+
+#[test]
+fn a_placed_model_shifts_z_and_keeps_every_derivative() {
+    use coop_agents::models::Placed;
+    let placed = Placed {
+        inner: paper_arm(),
+        offset: Vector::<2>::new(-0.55, 0.2),
+    };
+    check_model_derivatives(&placed, 6, 50);
+    let q = Vector::<3>::new(0.3, 0.2, -0.1);
+    assert_eq!(
+        placed.end_effector(&q),
+        paper_arm().end_effector(&q) + Vector::<2>::new(-0.55, 0.2)
+    );
+}

@@ -189,3 +189,36 @@ fn with_delays_ida_pbc_degrades_near_consensus_but_stays_stable() {
         .iter()
         .all(|a| a.max_abs_tau.iter().all(|t| t.is_finite() && *t < 100.0)));
 }
+
+#[test]
+fn panda_and_elisa3_reach_consensus_with_both_methods() {
+    let s = scenario::load(&path("paper-e2-leaderless")).unwrap();
+    for method in ["r-pbc", "ida-pbc"] {
+        let sc = scenario::validate::with_method(s.clone(), method).unwrap();
+        let sum = sim::run(&sc, &SimOptions::default(), &mut []).unwrap();
+        assert!(
+            sum.edges[0].t_below_1cm_s.is_some(),
+            "{method}: {:?}",
+            sum.edges[0]
+        );
+        // The flange height is held near 0.4 m by V_s / V_p while x, y reach consensus.
+        let model = coop_hal::franka::emulator::panda_model().unwrap();
+        let q = coop_agents::Vector::<7>::from_column_slice(&sum.agents[0].q_final);
+        let height = model.flange_position(&q).z;
+        assert!(
+            (height - 0.4).abs() < 0.02,
+            "{method}: flange height {height}"
+        );
+        assert!(sum.agents[0].singular_steps == 0);
+        let (panda, elisa) = (sum.agents[0].path_length_m, sum.agents[1].path_length_m);
+        match method {
+            // "both systems have an approximately equal part in reaching consensus"
+            "r-pbc" => assert!(
+                (panda / elisa - 1.0).abs() < 0.25,
+                "r-PBC paths {panda} / {elisa}"
+            ),
+            // "the driving robot is compensating for the slow convergence rate of the manipulator"
+            _ => assert!(elisa > 1.3 * panda, "IDA-PBC paths {panda} / {elisa}"),
+        }
+    }
+}

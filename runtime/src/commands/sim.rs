@@ -25,13 +25,21 @@ pub struct SimArgs {
     /// Override the scenario's duration (s).
     #[arg(long)]
     pub duration: Option<f64>,
+    /// Run with this method instead of the file's (`ida-pbc` or `r-pbc`); every agent needs the
+    /// method's gain table.
+    #[arg(long)]
+    pub method: Option<String>,
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
 }
 
 pub fn run(args: &SimArgs) -> Result<(), Failure> {
-    let scenario = scenario::load(&args.scenario)?;
+    let mut scenario = scenario::load(&args.scenario)?;
+    if let Some(m) = &args.method {
+        scenario = scenario::validate::with_method(scenario, m)
+            .map_err(|e| Failure::BadInput(anyhow::anyhow!("--method {m}: {e}")))?;
+    }
     if let Some(d) = args.duration {
         if !(d.is_finite() && d > 0.0) {
             return Err(Failure::BadInput(anyhow::anyhow!(

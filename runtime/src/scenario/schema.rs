@@ -95,6 +95,8 @@ pub struct RawAgent {
     pub epsilon: Option<SF64>,
     /// uav: `"assumption-1"` (default) or `"landing-gear"` cooperative coordinates.
     pub coordinates: Option<Spanned<String>>,
+    /// panda: which parameters, `"urdf"` (default: the URDF the FCI emulator serves) or `"gaz"`.
+    pub parameters: Option<Spanned<String>>,
     /// point-mass: mass (kg); default 1.
     pub mass: Option<SF64>,
     pub ida_pbc: Option<RawIda>,
@@ -115,6 +117,8 @@ pub struct RawLink {
 pub struct RawIda {
     /// Diagonal of the damping Kv (m entries).
     pub kv: SVec,
+    /// panda: local potential V_s holding the flange height (Section 7).
+    pub height: Option<RawHeight>,
     /// uav: IDA-PBC solution gains (Section 6: 2.0, 6.67, 1.02).
     pub k1: Option<SF64>,
     pub k2: Option<SF64>,
@@ -132,6 +136,17 @@ pub struct RawRpbc {
     pub null_space_xi: Option<SF64>,
     /// Subtask potential V_p of Theorem 4 (needs null_space_xi).
     pub subtask: Option<RawSubtask>,
+    /// panda: subtask V_p holding the flange height (Section 7; needs null_space_xi).
+    pub height: Option<RawHeight>,
+}
+
+/// `V = 1/2 k (z_flange - z_ref)^2` on the Panda's flange height (Section 7: z_ref = 0.4 m).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawHeight {
+    pub stiffness: SF64,
+    /// Reference height above the base (m); default 0.4.
+    pub z_ref: Option<SF64>,
 }
 
 #[derive(Debug, Deserialize)]

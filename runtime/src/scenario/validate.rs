@@ -89,6 +89,11 @@ pub enum ModelSpec {
     PointMass {
         mass: f64,
     },
+    /// Franka Panda (7 joints); z = flange (x, y) + `base`; `gaz`: the Gaz et al. parameters.
+    Panda {
+        base: [f64; 2],
+        gaz: bool,
+    },
 }
 
 impl ModelSpec {
@@ -97,6 +102,7 @@ impl ModelSpec {
             ModelSpec::PlanarArm { .. } => "planar-arm",
             ModelSpec::Uav { .. } => "uav",
             ModelSpec::PointMass { .. } => "point-mass",
+            ModelSpec::Panda { .. } => "panda",
         }
     }
     /// (n, m) of the model.
@@ -105,6 +111,7 @@ impl ModelSpec {
             ModelSpec::PlanarArm { links, .. } => (links.len(), links.len()),
             ModelSpec::Uav { .. } => (3, 2),
             ModelSpec::PointMass { .. } => (2, 2),
+            ModelSpec::Panda { .. } => (7, 7),
         }
     }
 }
@@ -115,6 +122,8 @@ pub struct IdaSpec {
     pub kv: Vec<f64>,
     /// UAV solution gains (k1, k2, k3).
     pub uav_gains: Option<(f64, f64, f64)>,
+    /// Panda: local potential on the flange height (stiffness, z_ref).
+    pub height: Option<(f64, f64)>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -125,6 +134,8 @@ pub struct RpbcSpec {
     pub mz: [f64; 2],
     pub null_space_xi: Option<f64>,
     pub subtask: Option<JointQuadratic>,
+    /// Panda: subtask on the flange height (stiffness, z_ref).
+    pub height: Option<(f64, f64)>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -579,6 +590,25 @@ impl Check<'_> {
                     coordinates,
                 }
             }
+            "panda" => {
+                let base = match &a.base {
+                    Some(b) => Self::pair(&self.vector(b, 2, &field("base"))?),
+                    None => [0.0, 0.0],
+                };
+                let gaz = match a.parameters.as_ref().map(|p| p.get_ref().as_str()) {
+                    None | Some("urdf") => false,
+                    Some("gaz") => true,
+                    Some(other) => {
+                        return self.err(
+                            a.parameters.as_ref().unwrap().span(),
+                            &field("parameters"),
+                            other,
+                            "use \"urdf\" or \"gaz\"",
+                        )
+                    }
+                };
+                ModelSpec::Panda { base, gaz }
+            }
             "point-mass" => {
                 let mass = match &a.mass {
                     Some(m) => self.positive(m, &field("mass"))?,
@@ -591,7 +621,7 @@ impl Check<'_> {
                     a.model.span(),
                     &field("model"),
                     other,
-                    "unknown model; use \"planar-arm\", \"uav\" or \"point-mass\"",
+                    "unknown model; use \"planar-arm\", \"uav\", \"point-mass\" or \"panda\"",
                 )
             }
         };
@@ -611,6 +641,7 @@ impl Check<'_> {
                     } => Some((*k1, *k2, *k3)),
                     _ => None,
                 },
+                height: self.height(ida.height.as_ref(), &model, &field("ida_pbc.height"))?,
             }),
             None => None,
         };
@@ -668,6 +699,13 @@ impl Check<'_> {
                     },
                     null_space_xi,
                     subtask,
+                    height: {
+                        let h = self.height(r.height.as_ref(), &model, &field("r_pbc.height"))?;
+                        if h.is_some() && null_space_xi.is_none() {
+                            return self.err(a.name.span(), &field("r_pbc.height"), "", "the height subtask acts in the null space: set r_pbc.null_space_xi too");
+                        }
+                        h
+                    },
                 })
             }
             None => None,
@@ -724,6 +762,38 @@ impl Check<'_> {
             rpbc,
             leader,
         })
+    }
+
+    /// A flange-height potential, only for the Panda.
+    fn height(
+        &self,
+        h: Option<&RawHeight>,
+        model: &ModelSpec,
+        field: &str,
+    ) -> Result<Option<(f64, f64)>, ScenarioError> {
+        let Some(h) = h else { return Ok(None) };
+        if !matches!(model, ModelSpec::Panda { .. }) {
+            return self.err(
+                h.stiffness.span(),
+                field,
+                "",
+                "a flange-height potential needs model = \"panda\"",
+            );
+        }
+        let k = self.finite(&h.stiffness, &format!("{field}.stiffness"))?;
+        if k < 0.0 {
+            return self.err(
+                h.stiffness.span(),
+                &format!("{field}.stiffness"),
+                k,
+                "must be >= 0",
+            );
+        }
+        let z_ref = match &h.z_ref {
+            Some(z) => self.finite(z, &format!("{field}.z_ref"))?,
+            None => 0.4,
+        };
+        Ok(Some((k, z_ref)))
     }
 
     fn edge(&self, e: &RawEdge, k: usize, agents: &[AgentSpec]) -> Result<EdgeSpec, ScenarioError> {
@@ -875,4 +945,32 @@ impl Check<'_> {
         }
         Ok(())
     }
+}
+
+/// The scenario run with `method` instead of its own: every agent must carry that method's gains,
+/// and r-PBC needs fully actuated agents.
+pub fn with_method(mut scenario: Scenario, method: &str) -> Result<Scenario, String> {
+    let m = Method::parse(method)
+        .ok_or_else(|| "unknown method; use \"ida-pbc\" or \"r-pbc\"".to_string())?;
+    for a in &scenario.agents {
+        let (n, inputs) = a.model.dims();
+        match m {
+            Method::IdaPbc if a.ida.is_none() => {
+                return Err(format!("agent {} has no [agents.ida_pbc] gains", a.name))
+            }
+            Method::RPbc if a.rpbc.is_none() => {
+                return Err(format!("agent {} has no [agents.r_pbc] gains", a.name))
+            }
+            Method::RPbc if n != inputs => {
+                return Err(format!(
+                    "agent {} ({}) is underactuated; r-PBC needs fully actuated agents",
+                    a.name,
+                    a.model.kind()
+                ))
+            }
+            _ => {}
+        }
+    }
+    scenario.method = m;
+    Ok(scenario)
 }

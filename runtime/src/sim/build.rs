@@ -7,8 +7,9 @@ use coop_agents::laws::{
     ConstantInertia, GravityCompensation, IdaPbc, JointQuadratic, RPbc, SingularityGuard,
     Theorem6Form, UavJ2, UavSolution,
 };
+use coop_agents::models::panda::{FlangeHeightPotential, HeldHeight, PandaModel};
 use coop_agents::models::planar_arm::Link;
-use coop_agents::models::{PlanarArm, PointMass, Uav};
+use coop_agents::models::{Placed, PlanarArm, PointMass, Uav};
 use coop_agents::{Matrix, MechanicalModel, Vector};
 
 /// The agents of `scenario`, in file order.
@@ -34,6 +35,7 @@ fn agent(spec: &AgentSpec, method: Method, guard: &SingularityGuard) -> Box<dyn 
         ModelSpec::PointMass { mass } => {
             fully_actuated(PointMass::<2> { mass: *mass }, spec, method, guard)
         }
+        ModelSpec::Panda { base, gaz } => panda(spec, *base, *gaz, method, guard),
         ModelSpec::Uav {
             epsilon,
             gravity,
@@ -115,6 +117,73 @@ where
                 form: Theorem6Form::Corrected,
             };
             Box::new(SimAgent::<N, N, _, _>::new(
+                model,
+                law,
+                &spec.q0,
+                &spec.q_dot0,
+            ))
+        }
+    }
+}
+
+/// The Panda, placed at `base` in the cooperative plane, with the Section-7 flange-height
+/// potential as V_s (IDA-PBC) or as Theorem 4's subtask V_p (r-PBC). The model is the one the FCI
+/// emulator simulates (URDF inertials with the hand), or Gaz et al.'s identified arm.
+fn panda(
+    spec: &AgentSpec,
+    base: [f64; 2],
+    gaz: bool,
+    method: Method,
+    guard: &SingularityGuard,
+) -> Box<dyn Agent> {
+    let inner = if gaz {
+        PandaModel::gaz_identified()
+    } else {
+        coop_hal::franka::emulator::panda_model().expect("the built-in Panda URDF parses")
+    };
+    let held = |h: Option<(f64, f64)>| {
+        h.map(|(k, z_ref)| HeldHeight {
+            model: inner.clone(),
+            potential: FlangeHeightPotential { k, z_ref },
+        })
+    };
+    let model = Placed {
+        inner: inner.clone(),
+        offset: Vector::<2>::new(base[0], base[1]),
+    };
+    match method {
+        Method::IdaPbc => {
+            let ida = spec.ida.as_ref().expect("validated: ida_pbc present");
+            let law = IdaPbc::new(GravityCompensation::<7, _> {
+                damping: Vector::<7>::from_column_slice(&ida.kv),
+                local: held(ida.height),
+            });
+            Box::new(SimAgent::<7, 7, _, _>::new(
+                model,
+                law,
+                &spec.q0,
+                &spec.q_dot0,
+            ))
+        }
+        Method::RPbc => {
+            let r = spec.rpbc.as_ref().expect("validated: r_pbc present");
+            let inertia = ConstantInertia::new(Matrix::<2, 2>::from_diagonal(&Vector::<2>::new(
+                r.mz[0], r.mz[1],
+            )))
+            .expect("validated: M_z > 0");
+            let null_space = r.null_space_xi.map(|xi| NullSpace {
+                xi,
+                subtask: held(r.height),
+            });
+            let law = RPbc {
+                lambda: r.lambda,
+                gamma: r.gamma,
+                inertia,
+                null_space,
+                guard: *guard,
+                form: Theorem6Form::Corrected,
+            };
+            Box::new(SimAgent::<7, 7, _, _>::new(
                 model,
                 law,
                 &spec.q0,

@@ -50,3 +50,23 @@ impl FlangeHeightPotential {
         (jz * jz.transpose() + hz * (kin.flange_pos.z - self.z_ref)) * self.k
     }
 }
+
+/// The height potential bound to the Panda model it measures, usable where a potential of `q`
+/// alone is needed: Theorem 4's subtask `V_p` (r-PBC) or the local potential `V_s` (IDA-PBC).
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeldHeight {
+    pub model: PandaModel,
+    pub potential: FlangeHeightPotential,
+}
+
+impl crate::laws::SubtaskPotential<7> for HeldHeight {
+    fn value(&self, q: &SVector<f64, 7>) -> f64 {
+        self.potential.value(&self.model, q)
+    }
+    fn gradient(&self, q: &SVector<f64, 7>) -> SVector<f64, 7> {
+        self.potential.gradient(&self.model, q)
+    }
+    fn hessian(&self, q: &SVector<f64, 7>) -> SMatrix<f64, 7, 7> {
+        self.potential.hessian(&self.model, q)
+    }
+}

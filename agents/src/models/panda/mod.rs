@@ -41,7 +41,7 @@ use crate::model::{Matrix, MechanicalModel, Vector};
 
 pub use chain::{ChainJoint, PandaChain, RigidBodyInertia, PANDA_DOF};
 pub use error::PandaModelError;
-pub use height_potential::FlangeHeightPotential;
+pub use height_potential::{FlangeHeightPotential, HeldHeight};
 pub use recursive::GRAVITY;
 pub use urdf::UrdfFrames;
 
