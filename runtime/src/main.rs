@@ -22,6 +22,17 @@ enum Command {
     Sim(commands::sim::SimArgs),
     /// Validate a scenario file without running it.
     Check(commands::check::CheckArgs),
+    /// Run a scenario as processes over shared memory: one per agent, a network emulator and a
+    /// recorder (lock-step or real time).
+    Run(commands::run::RunArgs),
+    #[command(hide = true)]
+    Agent(commands::run::AgentArgs),
+    #[command(hide = true)]
+    Netem(commands::run::NetemArgs),
+    #[command(hide = true)]
+    Record(commands::run::RecordArgs),
+    /// Latency and jitter measurements (jitter, ipc).
+    Bench(coop_runtime::bench::BenchArgs),
     /// Run a hardware emulator as a process, for end-to-end runs without the robots.
     #[command(subcommand)]
     Emulate(Emulate),
@@ -35,11 +46,18 @@ enum Emulate {
 
 fn main() {
     let cli = Cli::parse();
-    let result = match &cli.command {
-        Command::Sim(args) => commands::sim::run(args),
-        Command::Check(args) => commands::check::run(args),
+    let result = match cli.command {
+        Command::Sim(args) => commands::sim::run(&args),
+        Command::Check(args) => commands::check::run(&args),
+        Command::Run(args) => commands::run::run(&args),
+        Command::Agent(args) => commands::run::agent(args),
+        Command::Netem(args) => commands::run::netem(args),
+        Command::Record(args) => commands::run::record(args),
+        Command::Bench(args) => {
+            coop_runtime::bench::run(args).map_err(|e| Failure::Runtime(anyhow::Error::from(e)))
+        }
         Command::Emulate(Emulate::Elisa3(args)) => {
-            coop_runtime::emulate_elisa3::run(args.clone()).map_err(Failure::Runtime)
+            coop_runtime::emulate_elisa3::run(args).map_err(Failure::Runtime)
         }
     };
     match result {

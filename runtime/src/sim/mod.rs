@@ -89,6 +89,18 @@ pub fn meta(scenario: &Scenario) -> RunMeta {
     }
 }
 
+/// The directed links of `scenario`: `links[e] = [a -> b, b -> a]`. The canonical "no delay" is
+/// one control period. The network emulator process builds its links here too, so both move
+/// packets through the same models with the same seeds.
+pub fn links(scenario: &Scenario) -> Vec<[Link; 2]> {
+    let ts = scenario.period_s;
+    scenario
+        .edges
+        .iter()
+        .map(|_| [Link::one_period(ts), Link::one_period(ts)])
+        .collect()
+}
+
 /// Runs `scenario` to the end, feeding every sample to `observers`.
 pub fn run(
     scenario: &Scenario,
@@ -104,12 +116,7 @@ pub fn run(
         .enumerate()
         .map(|(i, a)| Node::new(i, a, scenario))
         .collect::<Result<_, _>>()?;
-    // links[e] = [a -> b, b -> a]; the canonical "no delay" is one control period.
-    let mut links: Vec<[Link; 2]> = scenario
-        .edges
-        .iter()
-        .map(|_| [Link::one_period(ts), Link::one_period(ts)])
-        .collect();
+    let mut links = links(scenario);
     let couplings: Vec<_> = scenario
         .edges
         .iter()

@@ -1,0 +1,22 @@
+//! The deployment shape of `coop run`: one OS process per agent ([`agent`]), a network-emulator
+//! process ([`netem`]) between them, a recorder ([`record`]) and the launcher that starts and
+//! supervises them ([`launch`]). They talk only through iceoryx2 shared memory (the
+//! [`crate::transport`] channels; payloads and service settings in [`wire`]).
+//!
+//! Lock-step: the launcher sends, for every step k, a Netem tick (the emulator offers the waves
+//! of step k-1 to its links and releases those due at k), an Agents tick (every agent runs step
+//! k: measure, receive, exchange, command, advance: the simulator's `Node` calls in its order)
+//! and a Record tick (the recorder turns the step's outputs into the simulator's samples), each
+//! acknowledged before the next. Hence the same floating-point operations as `coop sim`.
+//!
+//! Real time: the launcher sends one start time; every agent runs a `PeriodicClock` on
+//! `CLOCK_MONOTONIC` from it, the emulator releases packets on a grid half a period ahead of the
+//! agents, the recorder drains every 10 ms.
+
+pub mod agent;
+pub mod control;
+pub mod launch;
+pub mod netem;
+pub mod record;
+pub mod status;
+pub mod wire;

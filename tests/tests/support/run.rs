@@ -1,0 +1,151 @@
+//! Shared helpers of the `run_*` tests: the `coop` binary, scenario paths, a launcher child whose
+//! stderr is read line by line, and bounded waits.
+
+#![allow(dead_code)]
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+pub fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+/// The `coop` binary of this workspace, built once if missing (an integration test of another
+/// package cannot ask Cargo for it).
+pub fn coop() -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let profile_dir = exe.parent().unwrap().parent().unwrap();
+    let bin = profile_dir.join("coop");
+    static BUILD: std::sync::Once = std::sync::Once::new();
+    BUILD.call_once(|| {
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let status = Command::new(cargo)
+            .args(["build", "-p", "coop-runtime", "--bin", "coop"])
+            .current_dir(repo())
+            .status()
+            .expect("running cargo build");
+        assert!(status.success(), "cargo build of coop failed");
+    });
+    assert!(bin.exists(), "{} missing", bin.display());
+    bin
+}
+
+pub fn scenario(name: &str) -> PathBuf {
+    repo().join("scenarios").join(name)
+}
+
+/// A `coop run` whose stderr lines arrive on a channel.
+pub struct Launch {
+    pub child: Child,
+    lines: mpsc::Receiver<String>,
+    pub stderr: Vec<String>,
+}
+
+impl Launch {
+    pub fn start(args: &[&str]) -> Self {
+        let mut child = Command::new(coop())
+            .arg("run")
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("starting coop run");
+        let err = child.stderr.take().unwrap();
+        let (tx, rx) = mpsc::channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(err).lines().map_while(Result::ok) {
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        Self {
+            child,
+            lines: rx,
+            stderr: Vec::new(),
+        }
+    }
+
+    /// Waits (bounded) for a stderr line containing `text`.
+    pub fn wait_line(&mut self, text: &str, timeout: Duration) -> String {
+        let end = Instant::now() + timeout;
+        loop {
+            let left = end.saturating_duration_since(Instant::now());
+            match self.lines.recv_timeout(left) {
+                Ok(l) => {
+                    self.stderr.push(l.clone());
+                    if l.contains(text) {
+                        return l;
+                    }
+                }
+                Err(_) => panic!("no line with {text:?} within {timeout:?}; got {:?}", self.stderr),
+            }
+        }
+    }
+
+    /// Waits (bounded) for the launcher to exit; returns its status and all its stderr.
+    pub fn finish(mut self, timeout: Duration) -> (ExitStatus, String) {
+        let end = Instant::now() + timeout;
+        let status = loop {
+            if let Some(s) = self.child.try_wait().unwrap() {
+                break s;
+            }
+            if Instant::now() > end {
+                let _ = self.child.kill();
+                panic!("coop run did not exit within {timeout:?}: {:?}", self.stderr);
+            }
+            // Bounded wait on the reader channel, not a sleep: lines or a 20 ms timeout.
+            if let Ok(l) = self.lines.recv_timeout(Duration::from_millis(20)) {
+                self.stderr.push(l);
+            }
+        };
+        while let Ok(l) = self.lines.recv_timeout(Duration::from_millis(200)) {
+            self.stderr.push(l);
+        }
+        (status, self.stderr.join("\n"))
+    }
+
+    /// The pid of the launcher's child whose command line contains every one of `words`.
+    pub fn child_pid(&self, words: &[&str]) -> u32 {
+        let me = self.child.id();
+        for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+            let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
+                continue;
+            };
+            let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+                continue;
+            };
+            let after = &stat[stat.rfind(')').unwrap() + 2..];
+            let ppid: u32 = after.split(' ').nth(1).unwrap().parse().unwrap();
+            if ppid != me {
+                continue;
+            }
+            let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+            let args: Vec<String> = cmd
+                .split(|b| *b == 0)
+                .map(|s| String::from_utf8_lossy(s).into_owned())
+                .collect();
+            if words.iter().all(|w| args.iter().any(|a| a == w)) {
+                return pid;
+            }
+        }
+        panic!("no child of {me} with {words:?}");
+    }
+}
+
+pub fn kill(pid: u32, signal: &str) {
+    let ok = Command::new("kill")
+        .args([&format!("-{signal}"), &pid.to_string()])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "kill -{signal} {pid}");
+}
+
+pub fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
+        .unwrap()
+}
