@@ -61,11 +61,17 @@ fn sigkill_of_an_agent_silences_its_links() {
     kill(pid, "KILL");
     let (status, err) = run.finish(Duration::from_secs(20));
     assert!(!status.success(), "the run must fail: {err}");
-    assert!(err.contains("agent arm_b") && err.contains("SIGKILL"), "{err}");
+    assert!(
+        err.contains("agent arm_b") && err.contains("SIGKILL"),
+        "{err}"
+    );
     let s = json(&summary);
     let dead = agent(&s, "arm_b")["last_sample_s"].as_f64().unwrap();
     let noticed = agent(&s, "arm_a")["silent_since_s"].as_f64().unwrap();
-    assert!(noticed >= dead && noticed - dead < 0.1, "noticed at {noticed}, died at {dead}");
+    assert!(
+        noticed >= dead && noticed - dead < 0.1,
+        "noticed at {noticed}, died at {dead}"
+    );
     assert!(s["energy"]["channel_min_j"].as_f64().unwrap() >= -1e-9);
     let rec = Summary::open(&mcap).unwrap();
     assert!(rec.complete);
@@ -82,7 +88,10 @@ fn sigkill_of_the_emulator_leaves_agents_passive() {
     assert!(err.contains("netem") && err.contains("SIGKILL"), "{err}");
     let s = json(&summary);
     for name in ["arm_a", "arm_b"] {
-        assert!(agent(&s, name)["silent_since_s"].is_f64(), "{name} never saw silence");
+        assert!(
+            agent(&s, name)["silent_since_s"].is_f64(),
+            "{name} never saw silence"
+        );
         assert!(agent(&s, name)["cycles"].as_u64().unwrap() > 1000);
     }
     assert!(s["energy"]["channel_min_j"].as_f64().unwrap() >= -1e-9);

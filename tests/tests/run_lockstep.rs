@@ -58,7 +58,10 @@ fn lockstep_run_equals_sim_to_the_bit() {
     let (a, b) = (json(&sim_json), json(&run_json));
     assert_eq!(b["run"]["mode"], "lock-step");
     assert_eq!(strip(a), strip(b), "summaries differ");
-    let (ra, rb) = (Summary::open(&sim_mcap).unwrap(), Summary::open(&run_mcap).unwrap());
+    let (ra, rb) = (
+        Summary::open(&sim_mcap).unwrap(),
+        Summary::open(&run_mcap).unwrap(),
+    );
     assert!(rb.complete);
     assert_eq!(ra.meta, rb.meta);
     assert_eq!(ra.agents.len(), rb.agents.len());

@@ -35,6 +35,8 @@ pub struct AgentProcess {
     timing: TimingOut,
     error: Option<anyhow::Error>,
     hop_rx: LatencyStats,
+    /// The step the plant is at (it advanced through every step before it).
+    next_k: u64,
 }
 
 impl AgentProcess {
@@ -85,12 +87,20 @@ impl AgentProcess {
             timing: TimingOut::default(),
             error: None,
             hop_rx: LatencyStats::new(0),
+            next_k: 0,
         })
     }
 
     /// Step `k`: exactly the simulator's order for one node. RT-safe: no allocation.
     fn step(&mut self, k: u64, now_ns: u64) -> anyhow::Result<()> {
         let t = k as f64 * self.ts;
+        // Real time after skipped grid points: the plant moved on meanwhile with the held input
+        // (zero-order hold), as a physical one would. Never in lock-step (no gaps).
+        while self.next_k < k {
+            self.node.agent.advance(self.ts, self.substeps);
+            self.next_k += 1;
+        }
+        self.next_k = k + 1;
         self.node.measure();
         let z_edge = self.node.agent.z();
         for (j, rx) in self.rx.iter().enumerate() {

@@ -206,7 +206,8 @@ impl Launcher {
                     timeout.as_millis()
                 ));
             }
-            self.waiter.wait(Duration::from_millis(20))?;
+            // A signal (Ctrl-C) interrupts the wait: the loop then sees INTERRUPTED.
+            let _ = self.waiter.wait(Duration::from_millis(20));
             if self.supervise()? || (self.failure.is_some() && phase != Phase::Done) {
                 if phase == Phase::Done {
                     continue;
@@ -449,7 +450,7 @@ pub fn run(
                             limit.as_secs()
                         ));
                     }
-                    l.waiter.wait(Duration::from_millis(10))?;
+                    let _ = l.waiter.wait(Duration::from_millis(10));
                     if l.supervise()? {
                         return Err(anyhow!("{}", l.failure.clone().unwrap_or_default()));
                     }

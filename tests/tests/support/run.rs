@@ -10,7 +10,10 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 pub fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
 }
 
 /// The `coop` binary of this workspace, built once if missing (an integration test of another
@@ -81,7 +84,10 @@ impl Launch {
                         return l;
                     }
                 }
-                Err(_) => panic!("no line with {text:?} within {timeout:?}; got {:?}", self.stderr),
+                Err(_) => panic!(
+                    "no line with {text:?} within {timeout:?}; got {:?}",
+                    self.stderr
+                ),
             }
         }
     }
@@ -95,7 +101,10 @@ impl Launch {
             }
             if Instant::now() > end {
                 let _ = self.child.kill();
-                panic!("coop run did not exit within {timeout:?}: {:?}", self.stderr);
+                panic!(
+                    "coop run did not exit within {timeout:?}: {:?}",
+                    self.stderr
+                );
             }
             // Bounded wait on the reader channel, not a sleep: lines or a 20 ms timeout.
             if let Ok(l) = self.lines.recv_timeout(Duration::from_millis(20)) {
@@ -146,6 +155,8 @@ pub fn kill(pid: u32, signal: &str) {
 }
 
 pub fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_slice(&std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
-        .unwrap()
+    serde_json::from_slice(
+        &std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
+    )
+    .unwrap()
 }
