@@ -29,8 +29,8 @@ impl Netem {
     /// Offers every waiting tx packet to its link, at send time `t_send(packet)`.
     fn take(&mut self, t_send: impl Fn(&WireWave) -> f64) -> anyhow::Result<()> {
         for (e, pair) in self.tx.iter().enumerate() {
-            for d in 0..2 {
-                while let Some(mut w) = pair[d].try_receive()? {
+            for (d, rx) in pair.iter().enumerate() {
+                while let Some(mut w) = rx.try_receive()? {
                     w.netem_in_ns = MonotonicClock::read();
                     if self.realtime {
                         self.hop_tx.record(w.netem_in_ns.saturating_sub(w.sent_ns));
