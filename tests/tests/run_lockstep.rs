@@ -28,13 +28,22 @@ fn strip(mut v: serde_json::Value) -> serde_json::Value {
 
 #[test]
 fn lockstep_run_equals_sim_to_the_bit() {
-    let dir = tempfile_dir("lockstep");
-    let sc = scenario_under_test();
+    same_as_sim(&scenario_under_test(), "rpbc");
+}
+
+/// IDA-PBC too: the recorder rebuilds H_d from the agents' parts in the simulator's order.
+#[test]
+fn lockstep_ida_run_equals_sim_to_the_bit() {
+    same_as_sim(&scenario("paper-s1-ida-two-arms.toml"), "ida");
+}
+
+fn same_as_sim(sc: &std::path::Path, tag: &str) {
+    let dir = tempfile_dir(&format!("lockstep-{tag}"));
     let (sim_json, sim_mcap) = (dir.join("sim.json"), dir.join("sim.mcap"));
     let (run_json, run_mcap) = (dir.join("run.json"), dir.join("run.mcap"));
     let st = Command::new(coop())
         .args(["sim", "-q", "--duration", "1.5"])
-        .arg(&sc)
+        .arg(sc)
         .arg("--summary")
         .arg(&sim_json)
         .arg("--record")

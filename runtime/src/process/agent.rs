@@ -236,18 +236,27 @@ pub fn run(
             let period_ns = (me.ts * 1e9).round() as u64;
             let wake = LatencyStats::new(period_ns);
             let compute = LatencyStats::new(period_ns);
+            // A process (re)started after the shared start joins the grid at the next point:
+            // a restarted agent rejoins with a fresh plant at the run's current step.
+            let now = MonotonicClock::read();
+            let k0 = if now > start {
+                (now - start) / period_ns + 1
+            } else {
+                0
+            };
+            me.next_k = k0;
             let mut clock = PeriodicClock::starting_at(
                 MonotonicClock,
                 Duration::from_nanos(period_ns),
                 CatchUp::Skip,
-                start - period_ns,
+                start + k0 * period_ns - period_ns,
             );
             for j in 0..me.last_rx_ns.len() {
-                me.last_rx_ns[j] = start;
+                me.last_rx_ns[j] = start.max(now);
             }
             loop {
                 let tick = clock.wait();
-                let k = (tick.index - 1).min(me.steps);
+                let k = (k0 + tick.index - 1).min(me.steps);
                 wake.record(tick.latency_ns);
                 me.timing.cycles += 1;
                 me.timing.wake_latency_ns = tick.latency_ns;
