@@ -4,8 +4,8 @@
 //! receiver's rx service.
 //!
 //! Lock-step: at tick k it offers the packets sent at step k-1, then releases those due at step k.
-//! Real time: it wakes when an agent rings (reads tx at once, for the hop latency) and on a grid
-//! half a period before each agent step, releasing what is due by that step.
+//! Real time: it wakes on a grid half a period before each agent step (absolute sleeps on
+//! `CLOCK_MONOTONIC`), offers what was sent and releases what is due by that step.
 
 use super::control::{Control, Mode};
 use super::wire::{Phase, WireWave, NETEM};
@@ -13,14 +13,13 @@ use crate::rt::{Clock, MonotonicClock};
 use crate::sim;
 use crate::transport::{Receiver, Sender, TransportNode};
 use coop_network::Link;
-use std::time::Duration;
 
 struct Netem {
     links: Vec<[Link; 2]>,
     /// tx[e][d], rx[e][d]: d = 0 is a -> b, d = 1 is b -> a (the simulator's link order).
     tx: Vec<[Receiver<WireWave>; 2]>,
     rx: Vec<[Sender<WireWave>; 2]>,
-    /// Agent publish → emulator read (ns): one event-driven iceoryx2 hop.
+    /// Agent publish → emulator read at its next grid point (ns).
     hop_tx: crate::rt::LatencyStats,
     realtime: bool,
 }
@@ -134,24 +133,21 @@ fn run_inner(ctl: &Control, slot: &mut Option<Netem>) -> anyhow::Result<()> {
             };
             let period_ns = (ts * 1e9).round() as u64;
             let half = period_ns / 2;
-            // Release grid: half a period before each agent step.
-            let mut next = start.saturating_sub(half);
+            // Release grid: half a period before each agent step, on an absolute clock sleep
+            // (an event wait with a timeout woke up to ~0.5 ms late here, which pushed releases
+            // past the agent's read and added a period of delay). At grid point
+            // start + kT - T/2 it releases what is due by the agent's step k at start + kT.
+            let mut k: u64 = 0;
             loop {
+                let grid = (start + k * period_ns).saturating_sub(half);
+                MonotonicClock.sleep_until(grid);
+                net.take(|w| w.packet.t_send_s)?;
+                net.release(k as f64 * ts)?;
+                // Skip grid points that passed while this one ran late.
                 let now = MonotonicClock.now();
-                if now >= next {
-                    net.take(|w| w.packet.t_send_s)?;
-                    let t_now = now.saturating_sub(start) as f64 * 1e-9;
-                    net.release(t_now + half as f64 * 1e-9)?;
-                    next += period_ns * ((now - next) / period_ns + 1);
-                    if let Some((Phase::Stop, _)) = port.try_tick()? {
-                        return Ok(());
-                    }
-                    continue;
-                }
-                // Sleep until rung by an agent (read its packet at once) or the grid point.
-                let rings = port.waiter.wait(Duration::from_nanos(next - now))?;
-                if rings > 0 {
-                    net.take(|w| w.packet.t_send_s)?;
+                k = ((now + half).saturating_sub(start) / period_ns + 1).max(k + 1);
+                if let Some((Phase::Stop, _)) = port.try_tick()? {
+                    return Ok(());
                 }
             }
         }
