@@ -9,6 +9,7 @@ pub mod emulate_elisa3;
 pub mod emulate_panda;
 pub mod observe;
 pub mod plot;
+pub mod process;
 pub mod record;
 pub mod rt;
 pub mod scenario;

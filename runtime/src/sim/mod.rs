@@ -95,6 +95,28 @@ pub fn meta(scenario: &Scenario) -> RunMeta {
     }
 }
 
+/// The directed links of `scenario`: `links[e] = [a -> b, b -> a]`. The canonical "no delay" is
+/// one control period. The network emulator process builds its links here too, so both move
+/// packets through the same models with the same seeds.
+pub fn links(scenario: &Scenario) -> Result<Vec<[Link; 2]>, SimError> {
+    let ts = scenario.period_s;
+    let mut links = Vec::with_capacity(scenario.edges.len());
+    for (e, pair) in scenario.network.links.iter().enumerate() {
+        let ends = [scenario.edges[e].a, scenario.edges[e].b];
+        let build = |dir: usize| {
+            pair[dir]
+                .build(ts, &scenario.base_dir)
+                .map_err(|err| SimError::Link {
+                    from: scenario.agents[ends[dir]].name.clone(),
+                    to: scenario.agents[ends[1 - dir]].name.clone(),
+                    message: err.to_string(),
+                })
+        };
+        links.push([build(0)?, build(1)?]);
+    }
+    Ok(links)
+}
+
 /// Runs `scenario` to the end, feeding every sample to `observers`.
 pub fn run(
     scenario: &Scenario,
@@ -111,20 +133,7 @@ pub fn run(
         .map(|(i, a)| Node::new(i, a, scenario))
         .collect::<Result<_, _>>()?;
     // links[e] = [a -> b, b -> a]; the canonical "no delay" is one control period.
-    let mut links: Vec<[Link; 2]> = Vec::with_capacity(scenario.edges.len());
-    for (e, pair) in scenario.network.links.iter().enumerate() {
-        let ends = [scenario.edges[e].a, scenario.edges[e].b];
-        let build = |dir: usize| {
-            pair[dir]
-                .build(ts, &scenario.base_dir)
-                .map_err(|err| SimError::Link {
-                    from: scenario.agents[ends[dir]].name.clone(),
-                    to: scenario.agents[ends[1 - dir]].name.clone(),
-                    message: err.to_string(),
-                })
-        };
-        links.push([build(0)?, build(1)?]);
-    }
+    let mut links = links(scenario)?;
     let couplings: Vec<_> = scenario
         .edges
         .iter()

@@ -1,0 +1,173 @@
+//! `coop run SCENARIO.toml`: the scenario as processes over shared memory (see
+//! [`crate::process`]); and the hidden child commands `coop agent`, `coop netem`, `coop record`.
+
+use super::Failure;
+use crate::process::control::{child_signals, Control, Mode};
+use crate::process::launch::{self, LaunchOptions, Restart};
+use crate::process::{agent, netem, record};
+use crate::scenario;
+use crate::transport::RunId;
+use anyhow::Context;
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// Scenario file (TOML, see scenarios/README.md).
+    pub scenario: PathBuf,
+    /// Virtual time, tick by tick on the launcher's clock: results identical to `coop sim`.
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Record every step of every agent and edge into an MCAP file.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    /// Override the scenario's duration (s).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Write the run summary (the simulator's, plus timing and process events) as JSON.
+    #[arg(long)]
+    pub summary: Option<PathBuf>,
+    /// What to do when an agent or the emulator dies (real time).
+    #[arg(long, value_enum, default_value = "never")]
+    pub restart: Restart,
+    /// Pin agent i to CPU (FIRST + i) modulo the CPU count (real time).
+    #[arg(long, value_name = "FIRST")]
+    pub pin: Option<usize>,
+    /// SCHED_FIFO priority of the agents, with mlockall (real time; falls back with a warning).
+    #[arg(long)]
+    pub fifo: Option<i32>,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// Arguments every child process gets from the launcher.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ChildArgs {
+    #[arg(long)]
+    pub scenario: PathBuf,
+    #[arg(long)]
+    pub run_id: String,
+    #[arg(long)]
+    pub lockstep: bool,
+    #[arg(long)]
+    pub duration: Option<f64>,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct AgentArgs {
+    #[command(flatten)]
+    pub common: ChildArgs,
+    /// Index of the agent in the scenario.
+    #[arg(long)]
+    pub index: usize,
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    #[arg(long)]
+    pub fifo: Option<i32>,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct NetemArgs {
+    #[command(flatten)]
+    pub common: ChildArgs,
+    /// Where to write the agent → emulator hop latency (JSON) at the end.
+    #[arg(long)]
+    pub stats: Option<PathBuf>,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct RecordArgs {
+    #[command(flatten)]
+    pub common: ChildArgs,
+    #[arg(long)]
+    pub mcap: Option<PathBuf>,
+    /// Where to write the summary for the launcher (JSON).
+    #[arg(long)]
+    pub report: PathBuf,
+}
+
+fn control(c: &ChildArgs) -> Result<Control, Failure> {
+    child_signals();
+    let sc = scenario::load(&c.scenario)?;
+    let run = RunId::new(&c.run_id).map_err(|e| Failure::BadInput(e.into()))?;
+    let mode = if c.lockstep {
+        Mode::LockStep
+    } else {
+        Mode::RealTime
+    };
+    Ok(Control::new(sc, &run, mode, c.duration))
+}
+
+pub fn agent(a: AgentArgs) -> Result<(), Failure> {
+    let ctl = control(&a.common)?;
+    agent::run(ctl, a.index, a.cpu, a.fifo).map_err(Failure::Runtime)
+}
+
+pub fn netem(a: NetemArgs) -> Result<(), Failure> {
+    let ctl = control(&a.common)?;
+    netem::run(ctl, a.stats).map_err(Failure::Runtime)
+}
+
+pub fn record(a: RecordArgs) -> Result<(), Failure> {
+    let ctl = control(&a.common)?;
+    record::run(ctl, a.mcap, a.report).map_err(Failure::Runtime)
+}
+
+pub fn run(args: &RunArgs) -> Result<(), Failure> {
+    let scenario = scenario::load(&args.scenario)?;
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(Failure::BadInput(anyhow::anyhow!(
+                "--duration {d}: must be a positive number of seconds"
+            )));
+        }
+    }
+    let opts = LaunchOptions {
+        scenario_path: args.scenario.clone(),
+        mode: if args.lockstep {
+            Mode::LockStep
+        } else {
+            Mode::RealTime
+        },
+        duration_s: args.duration,
+        record: args.record.clone(),
+        restart: args.restart,
+        cpu0: args.pin,
+        fifo: args.fifo,
+        status: !args.quiet,
+    };
+    let (summary, failure) = launch::run(&scenario, &opts)?;
+    if let (Some(path), Some(s)) = (&args.summary, &summary) {
+        let json = serde_json::to_string_pretty(s).context("serialising the summary")?;
+        std::fs::write(path, json + "\n").with_context(|| format!("writing {}", path.display()))?;
+    }
+    if !args.quiet {
+        if let Some(s) = &summary {
+            print!("{}", s.summary.table());
+            for a in &s.run.agents {
+                if let Some(w) = a.wake_latency_ns {
+                    println!(
+                        "agent {}: {} cycles, {} deadline misses, wake-up p50 {:.1} p99 {:.1} p99.9 {:.1} max {:.1} us",
+                        a.name, a.cycles, a.deadline_misses,
+                        w[0] as f64 * 1e-3, w[2] as f64 * 1e-3, w[3] as f64 * 1e-3, w[5] as f64 * 1e-3
+                    );
+                }
+            }
+            if let Some(h) = &s.run.agent_to_netem_ns {
+                println!(
+                    "agent -> netem hop: p50 {:.1} p99 {:.1} max {:.1} us",
+                    h.p50_ns as f64 * 1e-3,
+                    h.p99_ns as f64 * 1e-3,
+                    h.max_ns as f64 * 1e-3
+                );
+            }
+        }
+        if let Some(path) = &args.record {
+            println!("recorded {}", path.display());
+        }
+    }
+    match failure {
+        Some(f) => Err(Failure::Runtime(anyhow::anyhow!("run failed: {f}"))),
+        None => Ok(()),
+    }
+}

@@ -1,0 +1,301 @@
+//! `coop agent`: one agent as one process. It owns one [`Node`] and calls the same methods in the
+//! same order as `coop sim` (measure, receive, exchange, command, advance), so that lock-step mode
+//! is bit-identical to the simulator by construction. Packets arrive from the emulator on one rx
+//! service per incoming link, leave on one tx service per outgoing link, and every step's output
+//! goes to the recorder.
+//!
+//! The plant is the simulated one behind the `sim::agent::Agent` trait (integrated in step with
+//! this process's clock); a hardware backend takes its place behind the same Node.
+
+use super::control::{Control, Mode};
+use super::wire::{agent_process, AgentOut, EndOut, Phase, TimingOut, WireWave};
+use crate::rt::{CatchUp, Clock, LatencyStats, MonotonicClock, PeriodicClock, RtRequest};
+use crate::sim::agent::{MAX_N, V2};
+use crate::sim::{build, node::Node};
+use crate::transport::{Receiver, Sender, TransportNode};
+use anyhow::{anyhow, Context};
+use std::time::Duration;
+
+/// No packet for this long on an end: the peer or the emulator is treated as silent (ns).
+pub const SILENCE_NS: u64 = 50_000_000;
+
+pub struct AgentProcess {
+    node: Node,
+    name: String,
+    ts: f64,
+    substeps: u32,
+    steps: u64,
+    tx: Vec<Sender<WireWave>>,
+    rx: Vec<Receiver<WireWave>>,
+    out: Sender<AgentOut>,
+    sample: AgentOut,
+    last_z: V2,
+    last_rx_ns: Vec<u64>,
+    realtime: bool,
+    timing: TimingOut,
+    error: Option<anyhow::Error>,
+    hop_rx: LatencyStats,
+    /// The step the plant is at (it advanced through every step before it).
+    next_k: u64,
+}
+
+impl AgentProcess {
+    fn new(ctl: &Control, node_t: &TransportNode, index: usize) -> anyhow::Result<Self> {
+        let sc = &ctl.scenario;
+        let agent = build::agents(sc).into_iter().nth(index).ok_or_else(|| {
+            anyhow!(
+                "--index {index}: the scenario has {} agents",
+                sc.agents.len()
+            )
+        })?;
+        let mut node = Node::new(index, agent, sc)?;
+        if node.ends.len() > super::wire::MAX_ENDS {
+            return Err(anyhow!(
+                "agent {} is on {} edges; an agent process carries at most {}",
+                sc.agents[index].name,
+                node.ends.len(),
+                super::wire::MAX_ENDS
+            ));
+        }
+        let name = sc.agents[index].name.clone();
+        let svc = &ctl.services;
+        let mut tx = Vec::new();
+        let mut rx = Vec::new();
+        for end in &node.ends {
+            let peer = &sc.agents[end.peer].name;
+            tx.push(svc.link_tx_sender_ringing(node_t, &name, peer)?);
+            rx.push(svc.link_rx_receiver(node_t, peer, &name)?);
+        }
+        let out = svc.out_sender(node_t, &name)?;
+        // The simulator measures once before its loop (for the path length); so do we.
+        node.measure();
+        let last_z = node.agent.z();
+        let ends = node.ends.len();
+        Ok(Self {
+            node,
+            name,
+            ts: sc.period_s,
+            substeps: sc.substeps,
+            steps: ctl.steps,
+            tx,
+            rx,
+            out,
+            sample: AgentOut::default(),
+            last_z,
+            last_rx_ns: vec![0; ends],
+            realtime: ctl.mode == Mode::RealTime,
+            timing: TimingOut::default(),
+            error: None,
+            hop_rx: LatencyStats::new(0),
+            next_k: 0,
+        })
+    }
+
+    /// Step `k`: exactly the simulator's order for one node. RT-safe: no allocation.
+    fn step(&mut self, k: u64, now_ns: u64) -> anyhow::Result<()> {
+        let t = k as f64 * self.ts;
+        // Real time after skipped grid points: the plant moved on meanwhile with the held input
+        // (zero-order hold), as a physical one would. Never in lock-step (no gaps).
+        while self.next_k < k {
+            self.node.agent.advance(self.ts, self.substeps);
+            self.next_k += 1;
+        }
+        self.next_k = k + 1;
+        self.node.measure();
+        let z_edge = self.node.agent.z();
+        for (j, rx) in self.rx.iter().enumerate() {
+            let edge = self.node.ends[j].edge;
+            while let Some(w) = rx.try_receive()? {
+                self.node.receive(edge, &w.packet);
+                self.last_rx_ns[j] = now_ns;
+                if self.realtime {
+                    self.hop_rx
+                        .record(MonotonicClock::read().saturating_sub(w.netem_out_ns));
+                }
+            }
+        }
+        let sample = &mut self.sample;
+        let tx = &self.tx;
+        let error = &mut self.error;
+        let mut j = 0;
+        self.node.exchange(k, t, |end, tick, packet| {
+            sample.end[j] = EndOut {
+                edge: end.edge as u32,
+                slot: end.slot as u32,
+                wave: tick.wave,
+                power_w: tick.power_w,
+                received: end.stats().packets_received,
+                silent: 0,
+                _pad: 0,
+            };
+            if let Some(p) = packet {
+                let w = WireWave {
+                    packet: *p,
+                    sent_ns: MonotonicClock::read(),
+                    netem_in_ns: 0,
+                    netem_out_ns: 0,
+                };
+                if let Err(e) = tx[j].send(w) {
+                    error.get_or_insert(e.into());
+                }
+            }
+            j += 1;
+        });
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        self.node
+            .command(t)
+            .map_err(|fault| anyhow!("agent {}: {fault}", self.name))?;
+        let s = self.node.agent.signals();
+        let z = self.node.agent.z();
+        let o = &mut self.sample;
+        o.path_length_m += (z - self.last_z).norm();
+        self.last_z = z;
+        for m in 0..s.m {
+            o.max_abs_tau[m] = o.max_abs_tau[m].max(s.tau[m].abs());
+        }
+        o.singular_steps += u64::from(s.singular);
+        o.k = k;
+        o.t_s = t;
+        o.n = s.n as u32;
+        o.m = s.m as u32;
+        o.outline_len = s.outline_len as u32;
+        o.ends = self.node.ends.len() as u32;
+        o.singular = u32::from(s.singular);
+        o.q = s.q;
+        o.q_dot = s.q_dot;
+        o.z = s.z;
+        o.z_edge = [z_edge[0], z_edge[1]];
+        o.z_dot = s.z_dot;
+        o.r = s.y;
+        o.tau = s.tau;
+        o.tau_c = s.coop;
+        o.energy_j = s.energy_j;
+        o.storage_j = s.storage_j;
+        o.leader_potential_j = self.node.leader_potential_j;
+        o.outline = s.outline;
+        if self.realtime {
+            for (j, last) in self.last_rx_ns.iter().enumerate() {
+                o.end[j].silent = u32::from(now_ns.saturating_sub(*last) > SILENCE_NS);
+            }
+        }
+        o.last = u32::from(k >= self.steps);
+        o.timing = self.timing;
+        self.out.send(*o)?;
+        if k < self.steps {
+            self.node.agent.advance(self.ts, self.substeps);
+        }
+        Ok(())
+    }
+}
+
+/// Runs agent `index` of the run described by `ctl` until the launcher says stop.
+pub fn run(
+    ctl: Control,
+    index: usize,
+    cpu: Option<usize>,
+    fifo: Option<i32>,
+) -> anyhow::Result<()> {
+    let name = ctl
+        .scenario
+        .agents
+        .get(index)
+        .map(|a| a.name.clone())
+        .ok_or_else(|| anyhow!("--index {index}: no such agent"))?;
+    let node_t = TransportNode::named(&agent_process(&name)).create()?;
+    let mut me =
+        AgentProcess::new(&ctl, &node_t, index).with_context(|| format!("agent {name}"))?;
+    let port = ctl.port(&node_t, &agent_process(&name), index as u32)?;
+    port.ack(Phase::Ready, 0)?;
+    match ctl.mode {
+        Mode::LockStep => loop {
+            match port.next_tick()? {
+                (Phase::Agents, k) => {
+                    me.step(k, 0)?;
+                    port.ack(Phase::Agents, k)?;
+                }
+                (Phase::Stop, _) => return Ok(()),
+                _ => {}
+            }
+        },
+        Mode::RealTime => {
+            let start = loop {
+                match port.next_tick()? {
+                    (Phase::Start, start) => break start,
+                    (Phase::Stop, _) => return Ok(()),
+                    _ => {}
+                }
+            };
+            let _rt = crate::rt::apply(&RtRequest {
+                cpu,
+                fifo_priority: fifo,
+                lock_memory: fifo.is_some(),
+                ..RtRequest::default()
+            });
+            let period_ns = (me.ts * 1e9).round() as u64;
+            let wake = LatencyStats::new(period_ns);
+            let compute = LatencyStats::new(period_ns);
+            // A process (re)started after the shared start joins the grid at the next point:
+            // a restarted agent rejoins with a fresh plant at the run's current step.
+            let now = MonotonicClock::read();
+            let k0 = if now > start {
+                (now - start) / period_ns + 1
+            } else {
+                0
+            };
+            me.next_k = k0;
+            let mut clock = PeriodicClock::starting_at(
+                MonotonicClock,
+                Duration::from_nanos(period_ns),
+                CatchUp::Skip,
+                start + k0 * period_ns - period_ns,
+            );
+            for j in 0..me.last_rx_ns.len() {
+                me.last_rx_ns[j] = start.max(now);
+            }
+            loop {
+                let tick = clock.wait();
+                let k = (k0 + tick.index - 1).min(me.steps);
+                wake.record(tick.latency_ns);
+                me.timing.cycles += 1;
+                me.timing.wake_latency_ns = tick.latency_ns;
+                me.timing.skipped = clock.counters().skipped;
+                if k >= me.steps {
+                    let w = wake.snapshot().summary();
+                    let c = compute.snapshot().summary();
+                    me.timing.wake_q_ns = [
+                        w.p50_ns,
+                        w.p90_ns,
+                        w.p99_ns,
+                        w.p99_9_ns,
+                        w.p99_99_ns,
+                        w.max_ns,
+                    ];
+                    me.timing.compute_q_ns = [c.p50_ns, c.p99_ns, c.max_ns];
+                    let h = me.hop_rx.snapshot().summary();
+                    me.timing.hop_rx_q_ns = [h.p50_ns, h.p99_ns, h.max_ns];
+                }
+                me.step(k, tick.woke)?;
+                let done = MonotonicClock.now();
+                let used = done.saturating_sub(tick.deadline);
+                me.timing.compute_ns = done.saturating_sub(tick.woke);
+                compute.record(me.timing.compute_ns);
+                if used > period_ns {
+                    me.timing.deadline_misses += 1;
+                }
+                if k >= me.steps {
+                    break;
+                }
+            }
+            port.ack(Phase::Done, me.steps)?;
+            loop {
+                if let (Phase::Stop, _) = port.next_tick()? {
+                    return Ok(());
+                }
+            }
+        }
+    }
+}
+
+const _: () = assert!(MAX_N >= 8);

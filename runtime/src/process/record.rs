@@ -1,0 +1,399 @@
+//! `coop record`: reads every agent's output samples, rebuilds the simulator's per-step edge
+//! samples and summary from them (the same arithmetic in the same order as `sim::run`), and
+//! writes the MCAP off the real-time path. Lock-step: one round per Record tick. Real time:
+//! drains every 10 ms; a round k is written once every live agent has sent k (or has moved on).
+
+use super::control::{Control, Mode};
+use super::wire::{AgentOut, Phase, RECORDER};
+use crate::observe::{AgentSample, EdgeSample, RunObserver};
+use crate::record::McapRecorder;
+use crate::scenario::Method;
+use crate::sim::agent::V2;
+use crate::sim::summary::{AgentSummary, EdgeSummary, EnergySummary, LinkSummary, Summary};
+use crate::sim::{self, build, node};
+use crate::transport::{Receiver, TransportNode};
+use anyhow::Context;
+use coop_agents::potentials::EdgePotential;
+use coop_network::ChannelLedger;
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// Per-agent timing and liveness, for the run summary.
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize, PartialEq)]
+pub struct AgentRunReport {
+    pub name: String,
+    pub samples: u64,
+    /// Time of the last sample received (s).
+    pub last_sample_s: Option<f64>,
+    /// First time any of its ends was silent (s): a dead peer or emulator.
+    pub silent_since_s: Option<f64>,
+    pub cycles: u64,
+    pub deadline_misses: u64,
+    pub skipped: u64,
+    /// Wake-up latency (ns): p50, p90, p99, p99.9, p99.99, max (real time only).
+    pub wake_latency_ns: Option<[u64; 6]>,
+    /// Compute time (ns): p50, p99, max.
+    pub compute_ns: Option<[u64; 3]>,
+    /// Emulator release → read by this agent (ns): p50, p99, max.
+    pub netem_to_agent_ns: Option<[u64; 3]>,
+}
+
+/// What the recorder hands the launcher.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct RecorderReport {
+    pub summary: Summary,
+    pub agents: Vec<AgentRunReport>,
+}
+
+struct EdgeStats {
+    last_above_cm: Option<f64>,
+    last_above_mm: Option<f64>,
+    error: f64,
+}
+
+struct Aggregate {
+    sc: crate::scenario::Scenario,
+    steps: u64,
+    couplings: Vec<coop_network::Coupling<2>>,
+    ledgers: Vec<ChannelLedger>,
+    edges: Vec<EdgeStats>,
+    hd_prev: Option<f64>,
+    hd_max_increase: f64,
+    last: Vec<Option<AgentOut>>,
+    reports: Vec<AgentRunReport>,
+    mcap: Option<McapRecorder>,
+}
+
+impl Aggregate {
+    /// One step of every agent: edges first, then agents, exactly as `sim::run` feeds observers.
+    fn round(&mut self, k: u64, samples: &[Option<AgentOut>]) {
+        let ts = self.sc.period_s;
+        let t = k as f64 * ts;
+        let mut hd = 0.0;
+        let rpbc = self.sc.method == Method::RPbc;
+        for (e, spec) in self.sc.edges.iter().enumerate() {
+            let (Some(sa), Some(sb)) = (&samples[spec.a], &samples[spec.b]) else {
+                continue;
+            };
+            let tick = |s: &AgentOut| {
+                *s.end[..s.ends as usize]
+                    .iter()
+                    .find(|x| x.edge as usize == e)
+                    .expect("agent is on its edge")
+            };
+            let (ta, tb) = (tick(sa), tick(sb));
+            if rpbc {
+                self.ledgers[e].record(ts, ta.power_w + tb.power_w);
+            }
+            let err_vec =
+                V2::from(sa.z_edge) - V2::from(sb.z_edge) + V2::new(spec.z_star[0], spec.z_star[1]);
+            if !rpbc {
+                hd += EdgePotential::value(&self.couplings[e], &err_vec);
+            }
+            let err = err_vec.norm();
+            let st = &mut self.edges[e];
+            st.error = err;
+            if err >= 0.01 {
+                st.last_above_cm = Some(t);
+            }
+            if err >= 0.001 {
+                st.last_above_mm = Some(t);
+            }
+            if let Some(m) = self.mcap.as_mut() {
+                m.edge(
+                    e,
+                    &EdgeSample {
+                        t_s: t,
+                        wave_a: &ta.wave,
+                        wave_b: &tb.wave,
+                        power_a_w: ta.power_w,
+                        power_b_w: tb.power_w,
+                        ledger_j: self.ledgers[e].energy_j(),
+                        error_m: err,
+                    },
+                );
+            }
+        }
+        let complete = samples.iter().all(Option::is_some);
+        for (i, s) in samples.iter().enumerate() {
+            let Some(s) = s else { continue };
+            hd += s.leader_potential_j;
+            hd += s.storage_j;
+            let (n, m) = (s.n as usize, s.m as usize);
+            if let Some(rec) = self.mcap.as_mut() {
+                rec.agent(
+                    i,
+                    &AgentSample {
+                        t_s: t,
+                        q: &s.q[..n],
+                        q_dot: &s.q_dot[..n],
+                        z: &s.z,
+                        z_dot: &s.z_dot,
+                        r: &s.r,
+                        tau: &s.tau[..m],
+                        tau_c: &s.tau_c,
+                        energy_j: s.energy_j,
+                        storage_j: s.storage_j,
+                        outline: &s.outline[..s.outline_len as usize],
+                        singular: s.singular != 0,
+                    },
+                );
+            }
+            let r = &mut self.reports[i];
+            r.samples += 1;
+            r.last_sample_s = Some(t);
+            if r.silent_since_s.is_none() && s.end[..s.ends as usize].iter().any(|x| x.silent != 0)
+            {
+                r.silent_since_s = Some(t);
+            }
+            r.cycles = s.timing.cycles;
+            r.deadline_misses = s.timing.deadline_misses;
+            r.skipped = s.timing.skipped;
+            if s.last != 0 && s.timing.cycles > 0 {
+                r.wake_latency_ns = Some(s.timing.wake_q_ns);
+                r.compute_ns = Some(s.timing.compute_q_ns);
+                r.netem_to_agent_ns = Some(s.timing.hop_rx_q_ns);
+            }
+            self.last[i] = Some(*s);
+        }
+        if !rpbc && complete {
+            if let Some(prev) = self.hd_prev {
+                self.hd_max_increase = self.hd_max_increase.max(hd - prev);
+            }
+            self.hd_prev = Some(hd);
+        }
+        let _ = self.steps;
+    }
+
+    fn summary(&self, steps_done: u64) -> Summary {
+        let sc = &self.sc;
+        let ts = sc.period_s;
+        let steps = steps_done;
+        let built = build::agents(sc);
+        let channel_min = self
+            .ledgers
+            .iter()
+            .map(|l| l.min_energy_j())
+            .fold(f64::INFINITY, f64::min);
+        let rpbc = sc.method == Method::RPbc;
+        Summary {
+            scenario: sc.name.clone(),
+            duration_s: steps as f64 * ts,
+            agents: built
+                .iter()
+                .enumerate()
+                .map(|(i, a)| {
+                    let s = self.last[i].unwrap_or_default();
+                    let (n, m) = a.dims();
+                    AgentSummary {
+                        name: sc.agents[i].name.clone(),
+                        model: a.kind().to_string(),
+                        method: a.method().to_string(),
+                        z_final: s.z,
+                        q_final: s.q[..n].to_vec(),
+                        path_length_m: s.path_length_m,
+                        max_abs_tau: s.max_abs_tau[..m].to_vec(),
+                        singular_steps: s.singular_steps,
+                    }
+                })
+                .collect(),
+            edges: sc
+                .edges
+                .iter()
+                .zip(&self.edges)
+                .zip(&self.ledgers)
+                .map(|((e, st), ledger)| {
+                    let below = |last: Option<f64>| match last {
+                        None => Some(0.0),
+                        Some(t) if t + 0.5 * ts < steps as f64 * ts => Some(t + ts),
+                        Some(_) => None,
+                    };
+                    EdgeSummary {
+                        a: sc.agents[e.a].name.clone(),
+                        b: sc.agents[e.b].name.clone(),
+                        error_final_m: st.error,
+                        t_below_1cm_s: below(st.last_above_cm),
+                        t_below_1mm_s: below(st.last_above_mm),
+                        channel_min_j: rpbc.then(|| ledger.min_energy_j()),
+                    }
+                })
+                .collect(),
+            energy: EnergySummary {
+                hd_max_increase_per_step_j: (!rpbc && self.hd_max_increase.is_finite())
+                    .then_some(self.hd_max_increase),
+                channel_min_j: (rpbc && channel_min.is_finite()).then_some(channel_min),
+            },
+            wall_time_s: 0.0,
+            method: sc.method.as_str().to_string(),
+            period_s: ts,
+            steps,
+            integrator: format!("rk4 x{} per period (zero-order hold)", sc.substeps),
+            links: Vec::<LinkSummary>::new(),
+        }
+    }
+}
+
+/// Groups real-time samples into rounds.
+struct Rounds {
+    queues: Vec<VecDeque<AgentOut>>,
+    /// A round waits at most this many steps for a missing agent.
+    patience: u64,
+}
+
+impl Rounds {
+    /// Emits every round that is ready (or, when `flush`, every round left).
+    fn emit(&mut self, agg: &mut Aggregate, flush: bool) {
+        let n = self.queues.len();
+        let mut round: Vec<Option<AgentOut>> = vec![None; n];
+        loop {
+            let Some(k) = self
+                .queues
+                .iter()
+                .filter_map(|q| q.front().map(|s| s.k))
+                .min()
+            else {
+                return;
+            };
+            let newest = self
+                .queues
+                .iter()
+                .filter_map(|q| q.back().map(|s| s.k))
+                .max()
+                .unwrap_or(k);
+            let all_here = self
+                .queues
+                .iter()
+                .all(|q| q.front().is_some_and(|s| s.k >= k));
+            if !(all_here || flush || newest >= k + self.patience) {
+                return;
+            }
+            for (i, q) in self.queues.iter_mut().enumerate() {
+                round[i] = match q.front() {
+                    Some(s) if s.k == k => q.pop_front(),
+                    _ => None,
+                };
+            }
+            agg.round(k, &round);
+        }
+    }
+}
+
+/// Runs the recorder until Finish; writes the report to `report` and closes `mcap`.
+pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> anyhow::Result<()> {
+    let sc = ctl.scenario.clone();
+    let node_t = TransportNode::named(RECORDER).create()?;
+    let outs: Vec<Receiver<AgentOut>> = sc
+        .agents
+        .iter()
+        .map(|a| ctl.services.out_receiver(&node_t, &a.name))
+        .collect::<Result<_, _>>()?;
+    let mut recorder = match &mcap {
+        Some(p) => {
+            Some(McapRecorder::create(p).with_context(|| format!("creating {}", p.display()))?)
+        }
+        None => None,
+    };
+    if let Some(r) = recorder.as_mut() {
+        r.start(&sim::meta(&sc))?;
+    }
+    let couplings = sc
+        .edges
+        .iter()
+        .map(node::coupling)
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|m| anyhow::anyhow!(m))?;
+    let mut agg = Aggregate {
+        steps: ctl.steps,
+        couplings,
+        ledgers: sc.edges.iter().map(|_| ChannelLedger::new()).collect(),
+        edges: sc
+            .edges
+            .iter()
+            .map(|_| EdgeStats {
+                last_above_cm: None,
+                last_above_mm: None,
+                error: f64::NAN,
+            })
+            .collect(),
+        hd_prev: None,
+        hd_max_increase: f64::NEG_INFINITY,
+        last: vec![None; sc.agents.len()],
+        reports: sc
+            .agents
+            .iter()
+            .map(|a| AgentRunReport {
+                name: a.name.clone(),
+                ..AgentRunReport::default()
+            })
+            .collect(),
+        mcap: recorder,
+        sc: sc.clone(),
+    };
+    let port = ctl.port(&node_t, RECORDER, sc.agents.len() as u32 + 1)?;
+    port.ack(Phase::Ready, 0)?;
+    let mut rounds = Rounds {
+        queues: vec![VecDeque::new(); sc.agents.len()],
+        patience: ((0.2 / sc.period_s).ceil() as u64).max(2),
+    };
+    let drain = |rounds: &mut Rounds| -> anyhow::Result<()> {
+        for (i, r) in outs.iter().enumerate() {
+            while let Some(s) = r.try_receive()? {
+                rounds.queues[i].push_back(s);
+            }
+        }
+        Ok(())
+    };
+    let mut max_k = 0;
+    loop {
+        let tick = match ctl.mode {
+            Mode::LockStep => Some(port.next_tick()?),
+            Mode::RealTime => {
+                port.waiter.wait(Duration::from_millis(10))?;
+                port.try_tick()?
+            }
+        };
+        match tick {
+            Some((Phase::Record, k)) => {
+                drain(&mut rounds)?;
+                rounds.emit(&mut agg, true);
+                max_k = k;
+                port.ack(Phase::Record, k)?;
+            }
+            Some((Phase::Finish, _)) | Some((Phase::Stop, _)) => {
+                drain(&mut rounds)?;
+                for q in &rounds.queues {
+                    if let Some(s) = q.back() {
+                        max_k = max_k.max(s.k);
+                    }
+                }
+                rounds.emit(&mut agg, true);
+                for s in agg.last.iter().flatten() {
+                    max_k = max_k.max(s.k);
+                }
+                let summary = agg.summary(max_k);
+                if let Some(mut m) = agg.mcap.take() {
+                    m.finish()?;
+                }
+                let rep = RecorderReport {
+                    summary,
+                    agents: agg.reports.clone(),
+                };
+                std::fs::write(&report, serde_json::to_vec_pretty(&rep)?)
+                    .with_context(|| format!("writing {}", report.display()))?;
+                port.ack(Phase::Finish, max_k)?;
+                // Wait for Stop (bounded by the launcher-silence limit).
+                loop {
+                    if let (Phase::Stop, _) = port.next_tick()? {
+                        return Ok(());
+                    }
+                }
+            }
+            Some(_) => {}
+            None => {
+                drain(&mut rounds)?;
+                rounds.emit(&mut agg, false);
+            }
+        }
+    }
+}

@@ -1,0 +1,110 @@
+//! Faults of `coop run` (real time): SIGKILL of an agent, SIGKILL of the emulator, Ctrl-C of
+//! the launcher. Peers notice within 100 ms, stay passive, the launcher says what happened,
+//! and the MCAP file stays readable.
+
+#[path = "support/run.rs"]
+mod support;
+
+use coop_runtime::record::Summary;
+use std::time::Duration;
+use support::*;
+
+fn dir(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("coop-test-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn start(tag: &str) -> (Launch, std::path::PathBuf, std::path::PathBuf) {
+    let d = dir(tag);
+    let (summary, mcap) = (d.join("s.json"), d.join("r.mcap"));
+    let sc = scenario("paper-s2-rpbc-two-arms.toml");
+    let mut run = Launch::start(&[
+        sc.to_str().unwrap(),
+        "-q",
+        "--duration",
+        "1.5",
+        "--summary",
+        summary.to_str().unwrap(),
+        "--record",
+        mcap.to_str().unwrap(),
+    ]);
+    let line = run.wait_line("loops start at", Duration::from_secs(20));
+    let start: u64 = line
+        .split("loops start at ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no start time in {line:?}"));
+    // Faults are injected mid-run: 0.5 s after the loops' shared start time on CLOCK_MONOTONIC
+    // (a point in time, not a guess at how long something takes).
+    let at = start + 500_000_000;
+    while coop_runtime::rt::MonotonicClock::read() < at {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    (run, summary, mcap)
+}
+
+fn agent<'a>(s: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    s["run"]["agents"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|a| a["name"] == name)
+        .unwrap()
+}
+
+#[test]
+fn sigkill_of_an_agent_silences_its_links() {
+    let (run, summary, mcap) = start("kill-agent");
+    let pid = run.child_pid(&["agent", "1"]);
+    kill(pid, "KILL");
+    let (status, err) = run.finish(Duration::from_secs(20));
+    assert!(!status.success(), "the run must fail: {err}");
+    assert!(
+        err.contains("agent arm_b") && err.contains("SIGKILL"),
+        "{err}"
+    );
+    let s = json(&summary);
+    let dead = agent(&s, "arm_b")["last_sample_s"].as_f64().unwrap();
+    let noticed = agent(&s, "arm_a")["silent_since_s"].as_f64().unwrap();
+    assert!(
+        noticed >= dead && noticed - dead < 0.1,
+        "noticed at {noticed}, died at {dead}"
+    );
+    assert!(s["energy"]["channel_min_j"].as_f64().unwrap() >= -1e-9);
+    let rec = Summary::open(&mcap).unwrap();
+    assert!(rec.complete);
+    assert!(rec.agent("arm_a").unwrap().samples.len() > rec.agent("arm_b").unwrap().samples.len());
+}
+
+#[test]
+fn sigkill_of_the_emulator_leaves_agents_passive() {
+    let (run, summary, mcap) = start("kill-netem");
+    let pid = run.child_pid(&["netem"]);
+    kill(pid, "KILL");
+    let (status, err) = run.finish(Duration::from_secs(20));
+    assert!(!status.success());
+    assert!(err.contains("netem") && err.contains("SIGKILL"), "{err}");
+    let s = json(&summary);
+    for name in ["arm_a", "arm_b"] {
+        assert!(
+            agent(&s, name)["silent_since_s"].is_f64(),
+            "{name} never saw silence"
+        );
+        assert!(agent(&s, name)["cycles"].as_u64().unwrap() > 1000);
+    }
+    assert!(s["energy"]["channel_min_j"].as_f64().unwrap() >= -1e-9);
+    assert!(Summary::open(&mcap).unwrap().complete);
+}
+
+#[test]
+fn ctrl_c_of_the_launcher_closes_the_recording() {
+    let (run, _summary, mcap) = start("ctrl-c");
+    kill(run.child.id(), "INT");
+    let (status, err) = run.finish(Duration::from_secs(20));
+    assert!(!status.success());
+    assert!(err.contains("interrupted"), "{err}");
+    let rec = Summary::open(&mcap).unwrap();
+    assert!(rec.complete, "MCAP not finished: {:?}", rec.stopped_early);
+}
