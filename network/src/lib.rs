@@ -16,6 +16,7 @@
 pub mod config;
 pub mod delay;
 pub mod delay_gain;
+pub mod graph;
 pub mod ida_edge;
 pub mod ledger;
 pub mod link;
