@@ -22,6 +22,8 @@ enum Command {
     Sim(commands::sim::SimArgs),
     /// Validate a scenario file without running it.
     Check(commands::check::CheckArgs),
+    /// Write a scenario of many point-mass agents (ring, grid, random geometric graph).
+    Generate(commands::generate::GenerateArgs),
 }
 
 fn main() {
@@ -29,6 +31,7 @@ fn main() {
     let result = match &cli.command {
         Command::Sim(args) => commands::sim::run(args),
         Command::Check(args) => commands::check::run(args),
+        Command::Generate(args) => commands::generate::run(args),
     };
     match result {
         Ok(()) => {}

@@ -1,6 +1,7 @@
 //! The `coop` subcommands, one file each. `main.rs` only parses arguments and dispatches.
 
 pub mod check;
+pub mod generate;
 pub mod sim;
 
 /// A command's failure: bad input (exit code 2) or a failure while running (exit code 1).
