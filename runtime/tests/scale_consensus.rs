@@ -40,7 +40,7 @@ impl RunObserver for Disagreement {
         self.seen += 1;
         if self.seen == self.n {
             self.seen = 0;
-            if self.step % self.every == 0 {
+            if self.step.is_multiple_of(self.every) {
                 let n = self.n as f64;
                 let mean = self
                     .z

@@ -60,11 +60,7 @@ fn complete_graph_spectrum_is_zero_and_n_w() {
 
 #[test]
 fn disconnected_graph_reports_its_components() {
-    let g = Graph::new(
-        5,
-        vec![edge(0, 1, 1.0), edge(3, 4, 1.0), edge(1, 0 + 2, 1.0)],
-    )
-    .unwrap();
+    let g = Graph::new(5, vec![edge(0, 1, 1.0), edge(3, 4, 1.0), edge(1, 2, 1.0)]).unwrap();
     assert!(!g.is_connected());
     assert_eq!(g.components(), vec![vec![0, 1, 2], vec![3, 4]]);
     // Two zero eigenvalues: lambda_2 = 0.

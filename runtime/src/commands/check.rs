@@ -81,6 +81,8 @@ pub struct GraphAnalysis {
 
 /// The scenario's graph as an undirected weighted graph: weight w_ab = trace(A_ab) / 2 (the mean
 /// of the diagonal gain; exact per dimension when both entries are equal), offsets z*_ab.
+// Same error type as `scenario::load`, so the lead can call this from validation.
+#[allow(clippy::result_large_err)]
 pub fn scenario_graph(s: &Scenario) -> Result<Graph, ScenarioError> {
     Graph::new(
         s.agents.len(),
@@ -112,6 +114,7 @@ fn error(s: &Scenario, message: String) -> ScenarioError {
 /// not), the Laplacian spectrum, and formation feasibility (paper eq. 5: the offsets sum to zero
 /// around every cycle, and the leaders' references agree with them). Refuses an inconsistent
 /// formation, naming the worst cycle's agents and its residual.
+#[allow(clippy::result_large_err)]
 pub fn analyse_graph(s: &Scenario) -> Result<GraphAnalysis, ScenarioError> {
     let graph = scenario_graph(s)?;
     let components = graph.components();
