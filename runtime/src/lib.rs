@@ -7,6 +7,7 @@ pub mod bench;
 pub mod commands;
 pub mod emulate_elisa3;
 pub mod emulate_panda;
+pub mod generate;
 pub mod observe;
 pub mod plot;
 pub mod process;

@@ -22,6 +22,8 @@ enum Command {
     Sim(commands::sim::SimArgs),
     /// Validate a scenario file without running it.
     Check(commands::check::CheckArgs),
+    /// Write a scenario of many point-mass agents (ring, grid, random geometric graph).
+    Generate(commands::generate::GenerateArgs),
     /// Run a scenario as processes over shared memory: one per agent, a network emulator and a
     /// recorder (lock-step or real time).
     Run(commands::run::RunArgs),
@@ -62,6 +64,7 @@ fn main() {
             coop_runtime::emulate_elisa3::run(args).map_err(Failure::Runtime)
         }
         Command::Emulate(Emulate::Panda(args)) => coop_runtime::emulate_panda::run(&args),
+        Command::Generate(args) => commands::generate::run(&args),
     };
     match result {
         Ok(()) => {}
