@@ -1,6 +1,7 @@
 //! Builds the simulated agents of a checked scenario.
 
 use super::agent::{Agent, SimAgent};
+use crate::scenario::validate::RpbcSpec;
 use crate::scenario::{AgentSpec, Method, ModelSpec, Scenario};
 use coop_agents::laws::r_pbc::NullSpace;
 use coop_agents::laws::{
@@ -100,22 +101,7 @@ where
         }
         Method::RPbc => {
             let r = spec.rpbc.as_ref().expect("validated: r_pbc present");
-            let inertia = ConstantInertia::new(Matrix::<2, 2>::from_diagonal(&Vector::<2>::new(
-                r.mz[0], r.mz[1],
-            )))
-            .expect("validated: M_z > 0");
-            let null_space = r.null_space_xi.map(|xi| NullSpace {
-                xi,
-                subtask: r.subtask.map(|s| JointQuadratic { ..s }),
-            });
-            let law = RPbc {
-                lambda: r.lambda,
-                gamma: r.gamma,
-                inertia,
-                null_space,
-                guard: *guard,
-                form: Theorem6Form::Corrected,
-            };
+            let law = rpbc_law(r, guard, r.subtask.map(|s| JointQuadratic { ..s }));
             Box::new(SimAgent::<N, N, _, _>::new(
                 model,
                 law,
@@ -167,22 +153,7 @@ fn panda(
         }
         Method::RPbc => {
             let r = spec.rpbc.as_ref().expect("validated: r_pbc present");
-            let inertia = ConstantInertia::new(Matrix::<2, 2>::from_diagonal(&Vector::<2>::new(
-                r.mz[0], r.mz[1],
-            )))
-            .expect("validated: M_z > 0");
-            let null_space = r.null_space_xi.map(|xi| NullSpace {
-                xi,
-                subtask: held(r.height),
-            });
-            let law = RPbc {
-                lambda: r.lambda,
-                gamma: r.gamma,
-                inertia,
-                null_space,
-                guard: *guard,
-                form: Theorem6Form::Corrected,
-            };
+            let law = rpbc_law(r, guard, held(r.height));
             Box::new(SimAgent::<7, 7, _, _>::new(
                 model,
                 law,
@@ -190,5 +161,23 @@ fn panda(
                 &spec.q_dot0,
             ))
         }
+    }
+}
+
+/// The r-PBC law of an agent's gains: M_z (Thm 6, constant), the null-space term of Thm 4 with
+/// `subtask` as V_p when `null_space_xi` is set.
+fn rpbc_law<Vp>(
+    r: &RpbcSpec,
+    guard: &SingularityGuard,
+    subtask: Vp,
+) -> RPbc<ConstantInertia<2>, Vp> {
+    let mz = Matrix::<2, 2>::from_diagonal(&Vector::<2>::new(r.mz[0], r.mz[1]));
+    RPbc {
+        lambda: r.lambda,
+        gamma: r.gamma,
+        inertia: ConstantInertia::new(mz).expect("validated: M_z > 0"),
+        null_space: r.null_space_xi.map(|xi| NullSpace { xi, subtask }),
+        guard: *guard,
+        form: Theorem6Form::Corrected,
     }
 }
