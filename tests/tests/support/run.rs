@@ -22,11 +22,17 @@ pub fn coop() -> PathBuf {
     let exe = std::env::current_exe().unwrap();
     let profile_dir = exe.parent().unwrap().parent().unwrap();
     let bin = profile_dir.join("coop");
+    // `scripts/test.sh` builds the workspace (binaries included) before testing. Build here only
+    // when the binary is missing: a `cargo build -p coop-runtime` with other feature unification
+    // than the workspace build would rebuild (and replace) it in the middle of a test run.
     static BUILD: std::sync::Once = std::sync::Once::new();
     BUILD.call_once(|| {
+        if bin.exists() {
+            return;
+        }
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let status = Command::new(cargo)
-            .args(["build", "-p", "coop-runtime", "--bin", "coop"])
+            .args(["build", "--workspace", "--all-targets"])
             .current_dir(repo())
             .status()
             .expect("running cargo build");
