@@ -4,8 +4,6 @@
 
 mod record_support;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 
 use coop_runtime::observe::RunObserver;
@@ -13,25 +11,11 @@ use coop_runtime::plot::PlotRecorder;
 use coop_runtime::record::McapRecorder;
 use record_support as synth;
 
-struct Counting;
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+#[path = "../../tests/src/counting_alloc.rs"]
+mod counting_alloc;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: counting_alloc::Counting = counting_alloc::Counting;
 static SERIAL: Mutex<()> = Mutex::new(());
 
 /// Pre-built samples, so only the observer's allocations are counted.
@@ -54,16 +38,17 @@ fn samples(steps: u64) -> Samples {
 
 /// Allocations while feeding steps `range` of `s` to `obs`.
 fn count(obs: &mut dyn RunObserver, s: &Samples, range: std::ops::Range<usize>) -> u64 {
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    for step in range {
-        for (i, a) in s.agents.iter().enumerate() {
-            obs.agent(i, &a[step].sample());
+    counting_alloc::allocations_during(|| {
+        for step in range {
+            for (i, a) in s.agents.iter().enumerate() {
+                obs.agent(i, &a[step].sample());
+            }
+            for (k, e) in s.edges.iter().enumerate() {
+                obs.edge(k, &e[step].sample());
+            }
         }
-        for (k, e) in s.edges.iter().enumerate() {
-            obs.edge(k, &e[step].sample());
-        }
-    }
-    ALLOCATIONS.load(Ordering::Relaxed) - before
+    })
+    .0
 }
 
 #[test]
