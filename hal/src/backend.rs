@@ -109,4 +109,12 @@ pub trait RobotBackend<const N: usize, const M: usize> {
     fn write(&mut self, command: &JointCommand<M>) -> Result<(), BackendError>;
     /// Bring the robot to a safe stop (any state -> Stopped); must be safe to call repeatedly.
     fn stop(&mut self) -> Result<(), BackendError>;
+    /// The caller's clock moved on by `dt_s` since the last command. A simulated plant
+    /// integrates over it with the held command; a real robot moves on its own (the default:
+    /// nothing to do). RT-safe.
+    fn advance(&mut self, _dt_s: f64) {}
+    /// The command the robot holds now, after the backend's limits, where the backend knows it.
+    fn applied(&self) -> Option<JointCommand<M>> {
+        None
+    }
 }

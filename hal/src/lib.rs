@@ -7,4 +7,6 @@
 pub mod backend;
 pub mod elisa3;
 pub mod franka;
+pub mod sim;
 pub use backend::{BackendError, ClockSource, JointCommand, JointState, Lifecycle, RobotBackend};
+pub use sim::{SimulatedBackend, TorqueLimits};

@@ -23,7 +23,6 @@ pub struct AgentProcess {
     node: Node,
     name: String,
     ts: f64,
-    substeps: u32,
     steps: u64,
     tx: Vec<Sender<WireWave>>,
     rx: Vec<Receiver<WireWave>>,
@@ -68,14 +67,14 @@ impl AgentProcess {
         }
         let out = svc.out_sender(node_t, &name)?;
         // The simulator measures once before its loop (for the path length); so do we.
-        node.measure();
+        node.measure()
+            .map_err(|f| anyhow!("agent {}: {f}", sc.agents[index].name))?;
         let last_z = node.agent.z();
         let ends = node.ends.len();
         Ok(Self {
             node,
             name,
             ts: sc.period_s,
-            substeps: sc.substeps,
             steps: ctl.steps,
             tx,
             rx,
@@ -97,11 +96,13 @@ impl AgentProcess {
         // Real time after skipped grid points: the plant moved on meanwhile with the held input
         // (zero-order hold), as a physical one would. Never in lock-step (no gaps).
         while self.next_k < k {
-            self.node.agent.advance(self.ts, self.substeps);
+            self.node.agent.advance(self.ts);
             self.next_k += 1;
         }
         self.next_k = k + 1;
-        self.node.measure();
+        self.node
+            .measure()
+            .map_err(|fault| anyhow!("agent {}: {fault}", self.name))?;
         let z_edge = self.node.agent.z();
         for (j, rx) in self.rx.iter().enumerate() {
             let edge = self.node.ends[j].edge;
@@ -184,7 +185,7 @@ impl AgentProcess {
         o.timing = self.timing;
         self.out.send(*o)?;
         if k < self.steps {
-            self.node.agent.advance(self.ts, self.substeps);
+            self.node.agent.advance(self.ts);
         }
         Ok(())
     }

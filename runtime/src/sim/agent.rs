@@ -1,10 +1,14 @@
-//! One simulated agent: a model, a cooperative law and the plant state, behind an object-safe
-//! trait so that a network of different models can be stepped in one loop. The cooperative space
-//! is the plane (l = 2) for every agent the runtime builds.
+//! One agent: a model, a cooperative law and a robot behind [`RobotBackend`] (the simulated plant
+//! of `coop_hal::sim`, or a real robot), behind an object-safe trait so that a network of
+//! different models can be stepped in one loop. The cooperative space is the plane (l = 2) for
+//! every agent the runtime builds.
 
 use coop_agents::laws::{CooperativeInertia, IdaPbc, IdaPbcSolution, RPbc, SubtaskPotential};
-use coop_agents::plant::{rk4, PlantState};
 use coop_agents::{MechanicalModel, Vector};
+use coop_hal::{
+    BackendError, ClockSource, JointCommand, Lifecycle, RobotBackend, SimulatedBackend,
+    TorqueLimits,
+};
 
 pub type V2 = Vector<2>;
 
@@ -128,54 +132,105 @@ pub enum AgentFault {
         tau: Vec<f64>,
         q: Vec<f64>,
     },
+    #[error("robot backend: {0}")]
+    Backend(#[from] BackendError),
 }
 
-/// A simulated agent as the loop sees it.
+/// An agent as the loop sees it: a control law on a robot (simulated or real).
 pub trait Agent {
     fn kind(&self) -> &'static str;
     fn method(&self) -> &'static str;
     fn dims(&self) -> (usize, usize);
-    /// Step 1: measure the plant; returns the output for the neighbours.
-    fn measure(&mut self) -> V2;
+    /// Bring the robot up: configure, then activate (a robot's lifecycle, [`RobotBackend`]).
+    fn start(&mut self) -> Result<(), AgentFault>;
+    /// Bring the robot to a safe stop; safe to call repeatedly.
+    fn stop(&mut self) -> Result<(), AgentFault>;
+    /// Who paces the loop: the robot (the Panda's 1 kHz stream) or the caller's clock.
+    fn clock(&self) -> ClockSource;
+    /// Step 1: read the robot's state; returns the output for the neighbours.
+    fn measure(&mut self) -> Result<V2, AgentFault>;
     fn z(&self) -> V2;
     fn z_dot(&self) -> V2;
-    /// Step 2: compute and hold the input for the cooperative input `coop`.
+    /// Step 2: compute the input for the cooperative input `coop` and send it to the robot.
     fn command(&mut self, coop: &V2, t_s: f64) -> Result<(), AgentFault>;
-    /// Step 3: integrate the plant over `dt_s` with the held input.
-    fn advance(&mut self, dt_s: f64, substeps: u32);
+    /// Step 3: the caller's clock moved on by `dt_s` (a simulated plant integrates over it).
+    fn advance(&mut self, dt_s: f64);
     /// The current step's signals (after `command`).
     fn signals(&self) -> &Signals;
 }
 
-/// The generic simulated agent.
-pub struct SimAgent<const N: usize, const M: usize, Mo, La>
+/// A cooperative law on a robot backend: the law runs on `model`, the robot is `backend`.
+pub struct RobotAgent<const N: usize, const M: usize, Mo, La, B>
 where
     Mo: MechanicalModel<N, M, 2>,
     La: CooperativeLaw<N, M, Mo>,
+    B: RobotBackend<N, M>,
 {
     model: Mo,
     law: La,
-    state: PlantState<N>,
+    backend: B,
+    /// Joint torques the robot adds itself, subtracted from the law's input before it is sent
+    /// (the Panda's FCI adds g(q): `tau_J_d = tau - g(q)`).
+    robot_adds: Option<fn(&Mo, &Vector<N>) -> Vector<M>>,
+    q: Vector<N>,
     prepared: Option<La::Prepared>,
-    tau: Vector<M>,
     signals: Signals,
 }
 
+/// The simulated agent: a law on the simulated plant of the same model.
+pub type SimAgent<const N: usize, const M: usize, Mo, La> =
+    RobotAgent<N, M, Mo, La, SimulatedBackend<N, M, 2, Mo>>;
+
 impl<const N: usize, const M: usize, Mo, La> SimAgent<N, M, Mo, La>
+where
+    Mo: MechanicalModel<N, M, 2> + Clone,
+    La: CooperativeLaw<N, M, Mo>,
+{
+    /// The law on a simulated plant starting at `(q0, q_dot0)`, commanded every `period_s`
+    /// and integrated with `substeps` RK4 steps per period.
+    pub fn simulated(
+        model: Mo,
+        law: La,
+        q0: &[f64],
+        q_dot0: &[f64],
+        period_s: f64,
+        substeps: u32,
+    ) -> Self {
+        let backend = SimulatedBackend::new(
+            model.clone(),
+            Vector::<N>::from_column_slice(q0),
+            Vector::<N>::from_column_slice(q_dot0),
+            period_s,
+            substeps,
+        );
+        let mut agent = RobotAgent::new(model, law, backend);
+        // A fresh simulated robot configures and activates without fail.
+        let _ = agent.start();
+        agent
+    }
+
+    /// The same agent with its plant's input limited (the robot's documented limits).
+    pub fn limited(mut self, limits: TorqueLimits<M>) -> Self {
+        self.backend = self.backend.with_limits(limits);
+        let _ = self.start();
+        self
+    }
+}
+
+impl<const N: usize, const M: usize, Mo, La, B> RobotAgent<N, M, Mo, La, B>
 where
     Mo: MechanicalModel<N, M, 2>,
     La: CooperativeLaw<N, M, Mo>,
+    B: RobotBackend<N, M>,
 {
-    pub fn new(model: Mo, law: La, q0: &[f64], q_dot0: &[f64]) -> Self {
-        let q = Vector::<N>::from_column_slice(q0);
-        let q_dot = Vector::<N>::from_column_slice(q_dot0);
-        let state = PlantState::from_velocity(&model, q, q_dot);
+    pub fn new(model: Mo, law: La, backend: B) -> Self {
         Self {
             model,
             law,
-            state,
+            backend,
+            robot_adds: None,
+            q: Vector::zeros(),
             prepared: None,
-            tau: Vector::zeros(),
             signals: Signals {
                 n: N,
                 m: M,
@@ -183,12 +238,23 @@ where
             },
         }
     }
+
+    /// The robot adds `adds(model, q)` to every command itself (gravity on the Panda's FCI).
+    pub fn robot_adds(mut self, adds: fn(&Mo, &Vector<N>) -> Vector<M>) -> Self {
+        self.robot_adds = Some(adds);
+        self
+    }
+
+    pub fn backend(&self) -> &B {
+        &self.backend
+    }
 }
 
-impl<const N: usize, const M: usize, Mo, La> Agent for SimAgent<N, M, Mo, La>
+impl<const N: usize, const M: usize, Mo, La, B> Agent for RobotAgent<N, M, Mo, La, B>
 where
     Mo: MechanicalModel<N, M, 2>,
     La: CooperativeLaw<N, M, Mo>,
+    B: RobotBackend<N, M>,
 {
     fn kind(&self) -> &'static str {
         self.model.kind()
@@ -199,20 +265,37 @@ where
     fn dims(&self) -> (usize, usize) {
         (N, M)
     }
-    fn measure(&mut self) -> V2 {
-        let q_dot = self.state.velocity(&self.model);
-        let p = self.law.prepare(&self.model, &self.state.q, &q_dot);
+    fn start(&mut self) -> Result<(), AgentFault> {
+        if self.backend.lifecycle() == Lifecycle::Unconfigured {
+            self.backend.configure()?;
+        }
+        if self.backend.lifecycle() != Lifecycle::Active {
+            self.backend.activate()?;
+        }
+        Ok(())
+    }
+    fn stop(&mut self) -> Result<(), AgentFault> {
+        Ok(self.backend.stop()?)
+    }
+    fn clock(&self) -> ClockSource {
+        self.backend.clock()
+    }
+    fn measure(&mut self) -> Result<V2, AgentFault> {
+        let state = self.backend.read()?;
+        let (q, q_dot) = (state.q, state.q_dot);
+        let p = self.law.prepare(&self.model, &q, &q_dot);
         self.prepared = Some(p);
+        self.q = q;
         let s = &mut self.signals;
-        s.q[..N].copy_from_slice(self.state.q.as_slice());
+        s.q[..N].copy_from_slice(q.as_slice());
         s.q_dot[..N].copy_from_slice(q_dot.as_slice());
         s.z = [La::z(&p)[0], La::z(&p)[1]];
         s.z_dot = [La::z_dot(&p)[0], La::z_dot(&p)[1]];
         let y = La::output(&p);
         s.y = [y[0], y[1]];
-        s.energy_j = self.model.energy(&self.state.q, &q_dot);
-        s.outline_len = self.model.outline(&self.state.q, &mut s.outline);
-        y
+        s.energy_j = self.model.energy(&q, &q_dot);
+        s.outline_len = self.model.outline(&q, &mut s.outline);
+        Ok(y)
     }
     fn z(&self) -> V2 {
         V2::new(self.signals.z[0], self.signals.z[1])
@@ -229,19 +312,29 @@ where
             return Err(AgentFault::NonFiniteInput {
                 t_s,
                 tau: step.tau.iter().copied().collect(),
-                q: self.state.q.iter().copied().collect(),
+                q: self.q.iter().copied().collect(),
             });
         }
-        self.tau = step.tau;
+        let sent = match self.robot_adds {
+            Some(adds) => step.tau - adds(&self.model, &self.q),
+            None => step.tau,
+        };
+        self.backend.write(&JointCommand { tau: sent })?;
+        // What the robot holds, after its limits, in the law's terms (with what it adds).
+        let held = match (self.backend.applied(), self.robot_adds) {
+            (Some(c), Some(adds)) => c.tau + adds(&self.model, &self.q),
+            (Some(c), None) => c.tau,
+            (None, _) => step.tau,
+        };
         let s = &mut self.signals;
-        s.tau[..M].copy_from_slice(step.tau.as_slice());
+        s.tau[..M].copy_from_slice(held.as_slice());
         s.coop = [coop[0], coop[1]];
         s.storage_j = step.storage;
         s.singular = step.singular;
         Ok(())
     }
-    fn advance(&mut self, dt_s: f64, substeps: u32) {
-        self.state = rk4(&self.model, &self.state, &self.tau, dt_s, substeps);
+    fn advance(&mut self, dt_s: f64) {
+        self.backend.advance(dt_s);
     }
     fn signals(&self) -> &Signals {
         &self.signals

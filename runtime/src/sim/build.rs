@@ -12,31 +12,29 @@ use coop_agents::models::panda::{FlangeHeightPotential, HeldHeight, PandaModel};
 use coop_agents::models::planar_arm::Link;
 use coop_agents::models::{Placed, PlanarArm, PointMass, Uav};
 use coop_agents::{Matrix, MechanicalModel, Vector};
+use coop_hal::TorqueLimits;
 
 /// The agents of `scenario`, in file order.
 pub fn agents(scenario: &Scenario) -> Vec<Box<dyn Agent>> {
-    scenario
-        .agents
-        .iter()
-        .map(|a| agent(a, scenario.method, &scenario.guard))
-        .collect()
+    scenario.agents.iter().map(|a| agent(a, scenario)).collect()
 }
 
-fn agent(spec: &AgentSpec, method: Method, guard: &SingularityGuard) -> Box<dyn Agent> {
+fn agent(spec: &AgentSpec, scenario: &Scenario) -> Box<dyn Agent> {
+    let clock = (scenario.period_s, scenario.substeps);
     match &spec.model {
         ModelSpec::PlanarArm {
             links,
             base,
             gravity,
         } => match links.len() {
-            2 => fully_actuated(arm::<2>(links, *base, *gravity), spec, method, guard),
-            3 => fully_actuated(arm::<3>(links, *base, *gravity), spec, method, guard),
-            _ => fully_actuated(arm::<4>(links, *base, *gravity), spec, method, guard),
+            2 => fully_actuated(arm::<2>(links, *base, *gravity), spec, scenario),
+            3 => fully_actuated(arm::<3>(links, *base, *gravity), spec, scenario),
+            _ => fully_actuated(arm::<4>(links, *base, *gravity), spec, scenario),
         },
         ModelSpec::PointMass { mass } => {
-            fully_actuated(PointMass::<2> { mass: *mass }, spec, method, guard)
+            fully_actuated(PointMass::<2> { mass: *mass }, spec, scenario)
         }
-        ModelSpec::Panda { base, gaz } => panda(spec, *base, *gaz, method, guard),
+        ModelSpec::Panda { base, gaz } => panda(spec, *base, *gaz, scenario),
         ModelSpec::Uav {
             epsilon,
             gravity,
@@ -59,11 +57,13 @@ fn agent(spec: &AgentSpec, method: Method, guard: &SingularityGuard) -> Box<dyn 
                 damping: Vector::<2>::from_column_slice(&ida.kv),
                 j2: UavJ2::Corrected,
             };
-            Box::new(SimAgent::<3, 2, _, _>::new(
+            Box::new(SimAgent::<3, 2, _, _>::simulated(
                 model,
                 IdaPbc::new(solution),
                 &spec.q0,
                 &spec.q_dot0,
+                clock.0,
+                clock.1,
             ))
         }
     }
@@ -80,33 +80,38 @@ fn arm<const N: usize>(links: &[Link], base: [f64; 2], gravity: f64) -> PlanarAr
 fn fully_actuated<const N: usize, Mo>(
     model: Mo,
     spec: &AgentSpec,
-    method: Method,
-    guard: &SingularityGuard,
+    scenario: &Scenario,
 ) -> Box<dyn Agent>
 where
-    Mo: MechanicalModel<N, N, 2> + 'static,
+    Mo: MechanicalModel<N, N, 2> + Clone + 'static,
 {
+    let (method, guard) = (scenario.method, &scenario.guard);
+    let clock = (scenario.period_s, scenario.substeps);
     match method {
         Method::IdaPbc => {
             let ida = spec.ida.as_ref().expect("validated: ida_pbc present");
             let law = IdaPbc::new(GravityCompensation::<N>::new(
                 Vector::<N>::from_column_slice(&ida.kv),
             ));
-            Box::new(SimAgent::<N, N, _, _>::new(
+            Box::new(SimAgent::<N, N, _, _>::simulated(
                 model,
                 law,
                 &spec.q0,
                 &spec.q_dot0,
+                clock.0,
+                clock.1,
             ))
         }
         Method::RPbc => {
             let r = spec.rpbc.as_ref().expect("validated: r_pbc present");
             let law = rpbc_law(r, guard, r.subtask.map(|s| JointQuadratic { ..s }));
-            Box::new(SimAgent::<N, N, _, _>::new(
+            Box::new(SimAgent::<N, N, _, _>::simulated(
                 model,
                 law,
                 &spec.q0,
                 &spec.q_dot0,
+                clock.0,
+                clock.1,
             ))
         }
     }
@@ -115,13 +120,9 @@ where
 /// The Panda, placed at `base` in the cooperative plane, with the Section-7 flange-height
 /// potential as V_s (IDA-PBC) or as Theorem 4's subtask V_p (r-PBC). The model is the one the FCI
 /// emulator simulates (URDF inertials with the hand), or Gaz et al.'s identified arm.
-fn panda(
-    spec: &AgentSpec,
-    base: [f64; 2],
-    gaz: bool,
-    method: Method,
-    guard: &SingularityGuard,
-) -> Box<dyn Agent> {
+fn panda(spec: &AgentSpec, base: [f64; 2], gaz: bool, scenario: &Scenario) -> Box<dyn Agent> {
+    let (method, guard) = (scenario.method, &scenario.guard);
+    let clock = (scenario.period_s, scenario.substeps);
     let inner = if gaz {
         PandaModel::gaz_identified()
     } else {
@@ -144,23 +145,46 @@ fn panda(
                 damping: Vector::<7>::from_column_slice(&ida.kv),
                 local: held(ida.height),
             });
-            Box::new(SimAgent::<7, 7, _, _>::new(
-                model,
-                law,
-                &spec.q0,
-                &spec.q_dot0,
-            ))
+            Box::new(
+                SimAgent::<7, 7, _, _>::simulated(
+                    model,
+                    law,
+                    &spec.q0,
+                    &spec.q_dot0,
+                    clock.0,
+                    clock.1,
+                )
+                .limited(panda_limits()),
+            )
         }
         Method::RPbc => {
             let r = spec.rpbc.as_ref().expect("validated: r_pbc present");
             let law = rpbc_law(r, guard, held(r.height));
-            Box::new(SimAgent::<7, 7, _, _>::new(
-                model,
-                law,
-                &spec.q0,
-                &spec.q_dot0,
-            ))
+            Box::new(
+                SimAgent::<7, 7, _, _>::simulated(
+                    model,
+                    law,
+                    &spec.q0,
+                    &spec.q_dot0,
+                    clock.0,
+                    clock.1,
+                )
+                .limited(panda_limits()),
+            )
         }
+    }
+}
+
+/// The Panda's joint torque limits (hardware.md A.7) on what a controller commands through FCI,
+/// `tau - g(q)` (the robot adds gravity), with libfranka 0.9's torque-rate limiter.
+fn panda_limits() -> TorqueLimits<7> {
+    let l = coop_hal::franka::limits::PANDA_LIMITS;
+    TorqueLimits {
+        tau_max: Vector::<7>::from(l.tau_max),
+        dtau_max: Some(Vector::<7>::from(
+            coop_hal::franka::limits::rate_limiter_dtau(&l),
+        )),
+        robot_compensates_potential: true,
     }
 }
 

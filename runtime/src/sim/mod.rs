@@ -153,18 +153,23 @@ pub fn run(
     for o in observers.iter_mut() {
         o.start(&meta).map_err(SimError::Observer)?;
     }
-    let mut agent_stats: Vec<AgentStats> = nodes
-        .iter_mut()
-        .map(|n| {
-            n.measure();
-            AgentStats {
-                path: 0.0,
-                last_z: n.agent.z(),
-                max_tau: vec![0.0; n.agent.dims().1],
-                singular: 0,
-            }
-        })
-        .collect();
+    // Names are cloned only when a fault happens (the loop allocates nothing).
+    let fault = |i: usize| {
+        move |fault| SimError::Agent {
+            agent: scenario.agents[i].name.clone(),
+            fault,
+        }
+    };
+    let mut agent_stats: Vec<AgentStats> = Vec::with_capacity(nodes.len());
+    for (i, n) in nodes.iter_mut().enumerate() {
+        n.measure().map_err(fault(i))?;
+        agent_stats.push(AgentStats {
+            path: 0.0,
+            last_z: n.agent.z(),
+            max_tau: vec![0.0; n.agent.dims().1],
+            singular: 0,
+        });
+    }
     let mut edge_stats: Vec<EdgeStats> = scenario
         .edges
         .iter()
@@ -181,8 +186,8 @@ pub fn run(
 
     for k in 0..=steps {
         let t = k as f64 * ts;
-        for n in nodes.iter_mut() {
-            n.measure();
+        for (i, n) in nodes.iter_mut().enumerate() {
+            n.measure().map_err(fault(i))?;
         }
         for (e, spec) in scenario.edges.iter().enumerate() {
             let ends = [spec.a, spec.b];
@@ -278,7 +283,7 @@ pub fn run(
             break;
         }
         for n in nodes.iter_mut() {
-            n.agent.advance(ts, scenario.substeps);
+            n.agent.advance(ts);
         }
         progress.tick(k, wall.elapsed().as_secs_f64());
     }

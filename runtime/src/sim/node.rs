@@ -213,10 +213,10 @@ impl Node {
     }
 
     /// Step 1: measure; returns the output sent to neighbours (r or z).
-    pub fn measure(&mut self) -> V2 {
-        self.output = self.agent.measure();
+    pub fn measure(&mut self) -> Result<V2, AgentFault> {
+        self.output = self.agent.measure()?;
         self.coop = V2::zeros();
-        self.output
+        Ok(self.output)
     }
 
     /// Step 2: a packet arrived for edge `edge`.
