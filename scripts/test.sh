@@ -10,6 +10,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 # The tests start target/debug/coop as real processes: build it (and everything) first.
 cargo build --workspace --all-targets
-realtime='binary(fci_pylibfranka) | binary(run_realtime) | binary(run_faults) | binary(elisa3_station) | binary(rt_periodic)'
+realtime='binary(fci_pylibfranka) | binary(run_realtime) | binary(run_hardware) | binary(run_faults) | binary(elisa3_station) | binary(rt_periodic)'
 cargo nextest run --workspace --no-fail-fast -E "not ($realtime)"
 cargo nextest run --workspace --no-fail-fast -E "$realtime" --test-threads 1

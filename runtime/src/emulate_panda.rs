@@ -11,7 +11,7 @@ use std::time::Duration;
 use anyhow::Context;
 
 use crate::commands::Failure;
-use coop_hal::franka::emulator::{panda_model, run_blocking, EmulatorConfig, VersionPolicy};
+use coop_hal::franka::emulator::{panda_model, run_on, EmulatorConfig, VersionPolicy};
 use coop_hal::franka::ProtocolVersion;
 
 /// Arguments of `coop emulate panda`.
@@ -50,14 +50,17 @@ pub fn run(args: &EmulatePandaArgs) -> Result<(), Failure> {
         config.duration = Some(Duration::from_secs_f64(s));
     }
     let model = panda_model().context("loading the bundled Panda URDF")?;
+    let want = std::net::SocketAddr::new(args.bind, args.port);
+    let listener = std::net::TcpListener::bind(want)
+        .with_context(|| format!("binding the FCI port {want}"))?;
+    // Said once bound, with the real port (`--port 0` picks a free one).
+    let at = listener.local_addr().context("the bound FCI address")?;
     eprintln!(
-        "coop: FCI emulator (simulated Panda, {}) on {}:{}, version {}",
+        "coop: FCI emulator (simulated Panda, {}) listening on {at}, version {}",
         coop_agents::MechanicalModel::kind(&model),
-        args.bind,
-        args.port,
         args.version.as_deref().unwrap_or("5 or 10")
     );
-    let report = run_blocking(config, model).context("FCI emulator")?;
+    let report = run_on(config, model, listener).context("FCI emulator")?;
     println!("{}", report.summary_json());
     Ok(())
 }

@@ -10,10 +10,12 @@
 use super::control::{Control, Mode};
 use super::wire::{agent_process, AgentOut, EndOut, Phase, TimingOut, WireWave};
 use crate::rt::{CatchUp, Clock, LatencyStats, MonotonicClock, PeriodicClock, RtRequest};
+use crate::scenario::BackendSpec;
 use crate::sim::agent::{MAX_N, V2};
-use crate::sim::{build, node::Node};
+use crate::sim::node::Node;
 use crate::transport::{Receiver, Sender, TransportNode};
 use anyhow::{anyhow, Context};
+use coop_hal::ClockSource;
 use std::time::Duration;
 
 /// No packet for this long on an end: the peer or the emulator is treated as silent (ns).
@@ -41,12 +43,18 @@ pub struct AgentProcess {
 impl AgentProcess {
     fn new(ctl: &Control, node_t: &TransportNode, index: usize) -> anyhow::Result<Self> {
         let sc = &ctl.scenario;
-        let agent = build::agents(sc).into_iter().nth(index).ok_or_else(|| {
-            anyhow!(
-                "--index {index}: the scenario has {} agents",
-                sc.agents.len()
-            )
-        })?;
+        let mut agent = super::robot::agent(sc, index)?;
+        if ctl.mode == Mode::LockStep && sc.agents[index].backend != BackendSpec::Sim {
+            return Err(anyhow!(
+                "lock-step runs on virtual time; agent {} drives a real robot ({}): run it in real time",
+                sc.agents[index].name,
+                sc.agents[index].backend.kind()
+            ));
+        }
+        // Connected and reading state, not powered: the robot moves from the shared start on.
+        agent
+            .configure()
+            .map_err(|f| anyhow!("agent {}: {f}", sc.agents[index].name))?;
         let mut node = Node::new(index, agent, sc)?;
         if node.ends.len() > super::wire::MAX_ENDS {
             return Err(anyhow!(
@@ -209,6 +217,21 @@ pub fn run(
         AgentProcess::new(&ctl, &node_t, index).with_context(|| format!("agent {name}"))?;
     let port = ctl.port(&node_t, &agent_process(&name), index as u32)?;
     port.ack(Phase::Ready, 0)?;
+    let result = drive(&ctl, &mut me, &port, cpu, fifo);
+    // Every way out brings the robot to a safe stop (a simulated one holds still).
+    let stopped = me.node.agent.stop();
+    result?;
+    stopped.map_err(|f| anyhow!("agent {name}: stopping the robot: {f}"))
+}
+
+/// The agent's loop until the launcher says stop (or a step fails).
+fn drive(
+    ctl: &Control,
+    me: &mut AgentProcess,
+    port: &super::control::Port,
+    cpu: Option<usize>,
+    fifo: Option<i32>,
+) -> anyhow::Result<()> {
     match ctl.mode {
         Mode::LockStep => loop {
             match port.next_tick()? {
@@ -234,6 +257,9 @@ pub fn run(
                 lock_memory: fifo.is_some(),
                 ..RtRequest::default()
             });
+            // The Panda's 1 kHz stream paces its loop (its read waits for the next state);
+            // every other agent sleeps to its own grid.
+            let paced_by_robot = matches!(me.node.agent.clock(), ClockSource::Backend { .. });
             let period_ns = (me.ts * 1e9).round() as u64;
             let wake = LatencyStats::new(period_ns);
             let compute = LatencyStats::new(period_ns);
@@ -255,8 +281,35 @@ pub fn run(
             for j in 0..me.last_rx_ns.len() {
                 me.last_rx_ns[j] = start.max(now);
             }
+            // Power the robot (a simulated one is already running) only now, just before the
+            // first step: a robot's watchdog counts from here (the Elisa-3 station's 50 ms,
+            // the Panda's missed-command limit), and the set-up above may take that long.
+            if !paced_by_robot {
+                MonotonicClock.sleep_until((start + k0 * period_ns).saturating_sub(period_ns));
+            }
+            me.node
+                .agent
+                .start()
+                .map_err(|f| anyhow!("agent {}: {f}", me.name))?;
+            let mut robot_cycles = 0u64;
+            let mut last_woke = MonotonicClock::read();
             loop {
-                let tick = clock.wait();
+                let tick = if paced_by_robot {
+                    // Latency here is the cycle's lateness against the robot's period.
+                    let woke = MonotonicClock::read();
+                    let deadline = last_woke + period_ns;
+                    last_woke = woke;
+                    robot_cycles += 1;
+                    crate::rt::Tick {
+                        index: robot_cycles,
+                        deadline: deadline.min(woke),
+                        woke,
+                        latency_ns: woke.saturating_sub(deadline),
+                        skipped_after: 0,
+                    }
+                } else {
+                    clock.wait()
+                };
                 let k = (k0 + tick.index - 1).min(me.steps);
                 wake.record(tick.latency_ns);
                 me.timing.cycles += 1;
@@ -282,7 +335,14 @@ pub fn run(
                 let used = done.saturating_sub(tick.deadline);
                 me.timing.compute_ns = done.saturating_sub(tick.woke);
                 compute.record(me.timing.compute_ns);
-                if used > period_ns {
+                // Paced by the robot, the step includes the wait for its next state; a miss is
+                // then a cycle that began more than a period late (a robot sample went by).
+                let missed = if paced_by_robot {
+                    tick.latency_ns > period_ns
+                } else {
+                    used > period_ns
+                };
+                if missed {
                     me.timing.deadline_misses += 1;
                 }
                 if k >= me.steps {

@@ -18,5 +18,6 @@ pub mod control;
 pub mod launch;
 pub mod netem;
 pub mod record;
+pub mod robot;
 pub mod status;
 pub mod wire;

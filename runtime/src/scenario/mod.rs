@@ -8,5 +8,6 @@ pub mod validate;
 
 pub use error::ScenarioError;
 pub use validate::{
-    load, parse, AgentSpec, EdgeSpec, LeaderSpec, Method, ModelSpec, PotentialSpec, Scenario,
+    load, parse, AgentSpec, BackendSpec, EdgeSpec, LeaderSpec, Method, ModelSpec, PotentialSpec,
+    Scenario,
 };

@@ -102,6 +102,25 @@ pub struct RawAgent {
     pub ida_pbc: Option<RawIda>,
     pub r_pbc: Option<RawRpbc>,
     pub leader: Option<RawLeader>,
+    /// The robot `coop run` drives; default the simulated plant. `coop sim` always simulates.
+    pub backend: Option<RawBackend>,
+}
+
+/// `backend = { kind = "sim" }` (default),
+/// `{ kind = "panda-fci", robot = "172.16.0.2:1337", protocol = "v5" }` (protocol `"v5"`, the
+/// Panda with libfranka 0.9, or `"v10"`, the FR3 of libfranka 0.21), or
+/// `{ kind = "elisa3", station = "usb", address = 3533, origin = [x, y, theta] }` (`station` is
+/// `"usb"` or the socket path of `coop emulate elisa3`; `origin` the world pose of the odometry
+/// origin, default zero).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawBackend {
+    pub kind: Spanned<String>,
+    pub robot: Option<Spanned<String>>,
+    pub protocol: Option<Spanned<String>>,
+    pub station: Option<Spanned<String>>,
+    pub address: Option<Spanned<i64>>,
+    pub origin: Option<SVec>,
 }
 
 #[derive(Debug, Deserialize)]

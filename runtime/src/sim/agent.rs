@@ -141,7 +141,10 @@ pub trait Agent {
     fn kind(&self) -> &'static str;
     fn method(&self) -> &'static str;
     fn dims(&self) -> (usize, usize);
-    /// Bring the robot up: configure, then activate (a robot's lifecycle, [`RobotBackend`]).
+    /// Open the robot: connected and reading state, not powered (a robot's lifecycle,
+    /// [`RobotBackend`]). Nothing to do when already past it.
+    fn configure(&mut self) -> Result<(), AgentFault>;
+    /// Power the robot: commands move it from now on (configures first if needed).
     fn start(&mut self) -> Result<(), AgentFault>;
     /// Bring the robot to a safe stop; safe to call repeatedly.
     fn stop(&mut self) -> Result<(), AgentFault>;
@@ -265,10 +268,14 @@ where
     fn dims(&self) -> (usize, usize) {
         (N, M)
     }
-    fn start(&mut self) -> Result<(), AgentFault> {
+    fn configure(&mut self) -> Result<(), AgentFault> {
         if self.backend.lifecycle() == Lifecycle::Unconfigured {
             self.backend.configure()?;
         }
+        Ok(())
+    }
+    fn start(&mut self) -> Result<(), AgentFault> {
+        self.configure()?;
         if self.backend.lifecycle() != Lifecycle::Active {
             self.backend.activate()?;
         }

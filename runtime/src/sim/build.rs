@@ -1,6 +1,7 @@
-//! Builds the simulated agents of a checked scenario.
+//! Builds the agents of a checked scenario: each model's control law, finished on the simulated
+//! plant (here) or on a robot (`super::robot`).
 
-use super::agent::{Agent, SimAgent};
+use super::agent::{Agent, CooperativeLaw, SimAgent};
 use crate::scenario::validate::RpbcSpec;
 use crate::scenario::{AgentSpec, Method, ModelSpec, Scenario};
 use coop_agents::laws::r_pbc::NullSpace;
@@ -27,14 +28,38 @@ fn agent(spec: &AgentSpec, scenario: &Scenario) -> Box<dyn Agent> {
             base,
             gravity,
         } => match links.len() {
-            2 => fully_actuated(arm::<2>(links, *base, *gravity), spec, scenario),
-            3 => fully_actuated(arm::<3>(links, *base, *gravity), spec, scenario),
-            _ => fully_actuated(arm::<4>(links, *base, *gravity), spec, scenario),
+            2 => fully_actuated(
+                arm::<2>(links, *base, *gravity),
+                spec,
+                scenario,
+                Simulated::of(spec, scenario, None),
+            ),
+            3 => fully_actuated(
+                arm::<3>(links, *base, *gravity),
+                spec,
+                scenario,
+                Simulated::of(spec, scenario, None),
+            ),
+            _ => fully_actuated(
+                arm::<4>(links, *base, *gravity),
+                spec,
+                scenario,
+                Simulated::of(spec, scenario, None),
+            ),
         },
-        ModelSpec::PointMass { mass } => {
-            fully_actuated(PointMass::<2> { mass: *mass }, spec, scenario)
-        }
-        ModelSpec::Panda { base, gaz } => panda(spec, *base, *gaz, scenario),
+        ModelSpec::PointMass { mass } => fully_actuated(
+            PointMass::<2> { mass: *mass },
+            spec,
+            scenario,
+            Simulated::of(spec, scenario, None),
+        ),
+        ModelSpec::Panda { base, gaz } => panda(
+            spec,
+            *base,
+            *gaz,
+            scenario,
+            Simulated::of(spec, scenario, Some(panda_limits())),
+        ),
         ModelSpec::Uav {
             epsilon,
             gravity,
@@ -77,52 +102,91 @@ fn arm<const N: usize>(links: &[Link], base: [f64; 2], gravity: f64) -> PlanarAr
     }
 }
 
-fn fully_actuated<const N: usize, Mo>(
+/// What turns a model and its law into an agent: the simulated plant, or a robot.
+pub trait Finish<const N: usize, Mo: MechanicalModel<N, N, 2>> {
+    fn finish<La: CooperativeLaw<N, N, Mo> + 'static>(self, model: Mo, law: La) -> Box<dyn Agent>;
+}
+
+/// The simulated plant of the model, from the agent's initial state, with optional limits.
+pub struct Simulated<'a, const N: usize> {
+    pub spec: &'a AgentSpec,
+    pub period_s: f64,
+    pub substeps: u32,
+    pub limits: Option<TorqueLimits<N>>,
+}
+
+impl<'a, const N: usize> Simulated<'a, N> {
+    /// The plant of `spec` on `scenario`'s control period and substeps.
+    pub fn of(spec: &'a AgentSpec, scenario: &Scenario, limits: Option<TorqueLimits<N>>) -> Self {
+        Simulated {
+            spec,
+            period_s: scenario.period_s,
+            substeps: scenario.substeps,
+            limits,
+        }
+    }
+}
+
+impl<const N: usize, Mo: MechanicalModel<N, N, 2> + Clone + 'static> Finish<N, Mo>
+    for Simulated<'_, N>
+{
+    fn finish<La: CooperativeLaw<N, N, Mo> + 'static>(self, model: Mo, law: La) -> Box<dyn Agent> {
+        let agent = SimAgent::<N, N, _, _>::simulated(
+            model,
+            law,
+            &self.spec.q0,
+            &self.spec.q_dot0,
+            self.period_s,
+            self.substeps,
+        );
+        match self.limits {
+            Some(l) => Box::new(agent.limited(l)),
+            None => Box::new(agent),
+        }
+    }
+}
+
+/// The law of a fully actuated agent (n = m), finished by `finish`.
+pub fn fully_actuated<const N: usize, Mo>(
     model: Mo,
     spec: &AgentSpec,
     scenario: &Scenario,
+    finish: impl Finish<N, Mo>,
 ) -> Box<dyn Agent>
 where
     Mo: MechanicalModel<N, N, 2> + Clone + 'static,
 {
     let (method, guard) = (scenario.method, &scenario.guard);
-    let clock = (scenario.period_s, scenario.substeps);
     match method {
         Method::IdaPbc => {
             let ida = spec.ida.as_ref().expect("validated: ida_pbc present");
             let law = IdaPbc::new(GravityCompensation::<N>::new(
                 Vector::<N>::from_column_slice(&ida.kv),
             ));
-            Box::new(SimAgent::<N, N, _, _>::simulated(
-                model,
-                law,
-                &spec.q0,
-                &spec.q_dot0,
-                clock.0,
-                clock.1,
-            ))
+            finish.finish(model, law)
         }
         Method::RPbc => {
             let r = spec.rpbc.as_ref().expect("validated: r_pbc present");
             let law = rpbc_law(r, guard, r.subtask.map(|s| JointQuadratic { ..s }));
-            Box::new(SimAgent::<N, N, _, _>::simulated(
-                model,
-                law,
-                &spec.q0,
-                &spec.q_dot0,
-                clock.0,
-                clock.1,
-            ))
+            finish.finish(model, law)
         }
     }
 }
 
+/// The Panda as the control laws see it: placed at `base` in the cooperative plane.
+pub type PlacedPanda = Placed<PandaModel, 2>;
+
 /// The Panda, placed at `base` in the cooperative plane, with the Section-7 flange-height
 /// potential as V_s (IDA-PBC) or as Theorem 4's subtask V_p (r-PBC). The model is the one the FCI
 /// emulator simulates (URDF inertials with the hand), or Gaz et al.'s identified arm.
-fn panda(spec: &AgentSpec, base: [f64; 2], gaz: bool, scenario: &Scenario) -> Box<dyn Agent> {
+pub fn panda(
+    spec: &AgentSpec,
+    base: [f64; 2],
+    gaz: bool,
+    scenario: &Scenario,
+    finish: impl Finish<7, PlacedPanda>,
+) -> Box<dyn Agent> {
     let (method, guard) = (scenario.method, &scenario.guard);
-    let clock = (scenario.period_s, scenario.substeps);
     let inner = if gaz {
         PandaModel::gaz_identified()
     } else {
@@ -145,39 +209,19 @@ fn panda(spec: &AgentSpec, base: [f64; 2], gaz: bool, scenario: &Scenario) -> Bo
                 damping: Vector::<7>::from_column_slice(&ida.kv),
                 local: held(ida.height),
             });
-            Box::new(
-                SimAgent::<7, 7, _, _>::simulated(
-                    model,
-                    law,
-                    &spec.q0,
-                    &spec.q_dot0,
-                    clock.0,
-                    clock.1,
-                )
-                .limited(panda_limits()),
-            )
+            finish.finish(model, law)
         }
         Method::RPbc => {
             let r = spec.rpbc.as_ref().expect("validated: r_pbc present");
             let law = rpbc_law(r, guard, held(r.height));
-            Box::new(
-                SimAgent::<7, 7, _, _>::simulated(
-                    model,
-                    law,
-                    &spec.q0,
-                    &spec.q_dot0,
-                    clock.0,
-                    clock.1,
-                )
-                .limited(panda_limits()),
-            )
+            finish.finish(model, law)
         }
     }
 }
 
 /// The Panda's joint torque limits (hardware.md A.7) on what a controller commands through FCI,
 /// `tau - g(q)` (the robot adds gravity), with libfranka 0.9's torque-rate limiter.
-fn panda_limits() -> TorqueLimits<7> {
+pub fn panda_limits() -> TorqueLimits<7> {
     let l = coop_hal::franka::limits::PANDA_LIMITS;
     TorqueLimits {
         tau_max: Vector::<7>::from(l.tau_max),

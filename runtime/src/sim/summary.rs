@@ -1,6 +1,30 @@
 //! The run summary: what `--summary FILE.json` writes and what is printed as a table.
 
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize};
+
+/// A number that may be unknown (NaN: e.g. an agent that died before its first step) is written
+/// by serde_json as `null`; read `null` back as NaN so that such a summary still loads.
+fn nan_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+fn nan_if_null_each<'de, D: Deserializer<'de>, C>(d: D) -> Result<C, D::Error>
+where
+    C: FromIterator<f64>,
+{
+    Ok(Vec::<Option<f64>>::deserialize(d)?
+        .into_iter()
+        .map(|x| x.unwrap_or(f64::NAN))
+        .collect())
+}
+
+fn nan_if_null_pair<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
+    let v: Vec<f64> = nan_if_null_each(d)?;
+    Ok([
+        v.first().copied().unwrap_or(f64::NAN),
+        v.get(1).copied().unwrap_or(f64::NAN),
+    ])
+}
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Summary {
@@ -24,11 +48,15 @@ pub struct AgentSummary {
     pub name: String,
     pub model: String,
     pub method: String,
+    #[serde(deserialize_with = "nan_if_null_pair")]
     pub z_final: [f64; 2],
+    #[serde(deserialize_with = "nan_if_null_each")]
     pub q_final: Vec<f64>,
     /// Length of the end-effector path in the plane (m).
+    #[serde(deserialize_with = "nan_if_null")]
     pub path_length_m: f64,
     /// Largest |tau_k| over the run, per input.
+    #[serde(deserialize_with = "nan_if_null_each")]
     pub max_abs_tau: Vec<f64>,
     /// Steps that used damped least squares near a singularity (r-PBC); exact r-passivity does
     /// not hold on those steps.
@@ -40,6 +68,7 @@ pub struct EdgeSummary {
     pub a: String,
     pub b: String,
     /// |z_a - z_b + z*_ab| at the end (m).
+    #[serde(deserialize_with = "nan_if_null")]
     pub error_final_m: f64,
     /// First time after which the error stays below 1 cm to the end (s); null if it never does.
     pub t_below_1cm_s: Option<f64>,
@@ -66,12 +95,17 @@ pub struct LinkSummary {
     pub packets_lost: u64,
     pub packets_late: u64,
     pub packets_rejected: u64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub energy_in_j: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub energy_out_j: f64,
     pub packets_duplicated: u64,
     /// Energy of lost packets, of packets still in flight, and arrived but not released (J).
+    #[serde(deserialize_with = "nan_if_null")]
     pub energy_lost_j: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub energy_in_transit_j: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub energy_held_back_j: f64,
 }
 

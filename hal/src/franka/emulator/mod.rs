@@ -298,6 +298,19 @@ where
     let want = SocketAddr::new(config.bind, config.port);
     let listener =
         TcpListener::bind(want).map_err(|source| EmulatorError::Bind { addr: want, source })?;
+    run_on(config, model, listener)
+}
+
+/// Run on the calling thread on an already bound `listener` (so that the caller can say where,
+/// e.g. after binding port 0) until `config.duration` passes.
+pub fn run_on<M>(
+    config: EmulatorConfig,
+    model: M,
+    listener: TcpListener,
+) -> Result<EmulatorReport, EmulatorError>
+where
+    M: MechanicalModel<7, 7, 2> + FlangePose,
+{
     let stop = AtomicBool::new(false);
     let live = Arc::new(LiveCounters::default());
     Ok(server::run(&config, model, listener, &stop, &live)?)

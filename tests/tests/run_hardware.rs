@@ -1,0 +1,153 @@
+//! Section 7 through `coop run` on the robots' real protocols: the Panda agent drives the FCI
+//! emulator (`coop emulate panda`, a simulated Panda behind the FCI v5 wire protocol, 1 kHz UDP)
+//! with coop's FCI client, and the Elisa-3 agent drives the emulated radio base station
+//! (`coop emulate elisa3`, the 64-byte USB packets over a socket) with coop's station code:
+//! the same adapter code that drives the real robots.
+//!
+//! E2 (leaderless pair, r-PBC) for 3 s: the formation error (0.30 m at the start) falls below
+//! half of it (the simulator reaches 0.077 m at 3 s; the emulated Elisa-3 drives quantised wheel
+//! speeds from noisy odometry over 4 ms radio exchanges, so the bound is loose), the Panda's
+//! torques stay finite, every cycle of both agents ran, and no channel created energy.
+
+#[path = "support/run.rs"]
+mod support;
+
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+use support::*;
+
+/// An emulator process whose stderr lines arrive on a channel.
+struct Emulator {
+    child: Child,
+    lines: mpsc::Receiver<String>,
+}
+
+impl Emulator {
+    fn start(args: &[&str]) -> Self {
+        let mut child = Command::new(coop())
+            .arg("emulate")
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("starting coop emulate");
+        let err = child.stderr.take().unwrap();
+        let (tx, lines) = mpsc::channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(err).lines().map_while(Result::ok) {
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        Emulator { child, lines }
+    }
+
+    /// Waits (bounded) for a stderr line containing `text`.
+    fn wait_line(&self, text: &str) -> String {
+        let end = Instant::now() + Duration::from_secs(20);
+        let mut seen = Vec::new();
+        loop {
+            let left = end.saturating_duration_since(Instant::now());
+            match self.lines.recv_timeout(left) {
+                Ok(l) if l.contains(text) => return l,
+                Ok(l) => seen.push(l),
+                Err(_) => panic!("emulator said no {text:?} within 20 s: {seen:?}"),
+            }
+        }
+    }
+}
+
+impl Drop for Emulator {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+#[test]
+fn e2_runs_on_the_fci_and_radio_emulators() {
+    let dir = std::env::temp_dir().join(format!("coop-test-hw-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let socket = dir.join("elisa3.sock");
+
+    let panda = Emulator::start(&["panda", "--port", "0", "--version", "5"]);
+    let line = panda.wait_line("listening on");
+    let addr = line
+        .split("listening on ")
+        .nth(1)
+        .and_then(|rest| rest.split(',').next())
+        .unwrap()
+        .to_string();
+    // The robot's point starts where the scenario's q0 puts it: axle 3 cm behind, heading +x.
+    let (x0, y0) = (-0.243 - 0.03, -0.3);
+    let start = format!("{x0},{y0},0");
+    let elisa = Emulator::start(&[
+        "elisa3",
+        "--socket",
+        socket.to_str().unwrap(),
+        "--robots",
+        "3533",
+        "--start",
+        &start,
+    ]);
+    elisa.wait_line("base station with robots");
+
+    // The canonical E2 file with each agent's robot named.
+    let text = std::fs::read_to_string(scenario("paper-e2-leaderless.toml")).unwrap();
+    let text = text
+        .replacen(
+            "name = \"panda\"\n",
+            &format!(
+                "name = \"panda\"\nbackend = {{ kind = \"panda-fci\", robot = \"{addr}\", protocol = \"v5\" }}\n"
+            ),
+            1,
+        )
+        .replacen(
+            "name = \"elisa3\"\n",
+            &format!(
+                "name = \"elisa3\"\nbackend = {{ kind = \"elisa3\", station = \"{}\", address = 3533, origin = [{x0}, {y0}, 0.0] }}\n",
+                socket.display()
+            ),
+            1,
+        );
+    assert!(text.contains("panda-fci") && text.contains("kind = \"elisa3\""));
+    let sc = dir.join("e2-hw.toml");
+    std::fs::write(&sc, text).unwrap();
+    let summary = dir.join("hw.json");
+
+    let run = Launch::start(&[
+        sc.to_str().unwrap(),
+        "-q",
+        "--duration",
+        "3",
+        "--summary",
+        summary.to_str().unwrap(),
+    ]);
+    let (status, err) = run.finish(Duration::from_secs(60));
+    assert!(status.success(), "coop run failed: {err}");
+    let s = json(&summary);
+    assert_eq!(s["run"]["mode"], "real-time");
+    let e = s["edges"][0]["error_final_m"].as_f64().unwrap();
+    assert!(
+        e < 0.15,
+        "formation error {e} m after 3 s (0.30 m at the start)"
+    );
+    for a in s["agents"].as_array().unwrap() {
+        let tau = a["max_abs_tau"].as_array().unwrap();
+        assert!(
+            tau.iter().all(|t| t.as_f64().is_some_and(f64::is_finite)),
+            "{a}"
+        );
+    }
+    for a in s["run"]["agents"].as_array().unwrap() {
+        assert!(a["cycles"].as_u64().unwrap() >= 2000, "{a}");
+    }
+    let ch = s["energy"]["channel_min_j"].as_f64().unwrap();
+    assert!(ch >= -1e-9, "a channel created energy: {ch} J");
+    drop(panda);
+    drop(elisa);
+    let _ = std::fs::remove_dir_all(&dir);
+}
