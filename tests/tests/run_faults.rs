@@ -16,9 +16,12 @@ fn dir(tag: &str) -> std::path::PathBuf {
 }
 
 fn start(tag: &str) -> (Launch, std::path::PathBuf, std::path::PathBuf) {
+    start_with(tag, &scenario("paper-s2-rpbc-two-arms.toml"))
+}
+
+fn start_with(tag: &str, sc: &std::path::Path) -> (Launch, std::path::PathBuf, std::path::PathBuf) {
     let d = dir(tag);
     let (summary, mcap) = (d.join("s.json"), d.join("r.mcap"));
-    let sc = scenario("paper-s2-rpbc-two-arms.toml");
     let mut run = Launch::start(&[
         sc.to_str().unwrap(),
         "-q",
@@ -76,6 +79,40 @@ fn sigkill_of_an_agent_silences_its_links() {
     let rec = Summary::open(&mcap).unwrap();
     assert!(rec.complete);
     assert!(rec.agent("arm_a").unwrap().samples.len() > rec.agent("arm_b").unwrap().samples.len());
+}
+
+/// With `restart = "on-failure"` the killed agent's process is started again and rejoins at
+/// the run's current step: its samples go on to the end, its peer noticed the silence and then
+/// hears it again, and the run succeeds.
+#[test]
+fn a_killed_agent_with_restart_on_failure_rejoins() {
+    let d = dir("restart-agent");
+    let text = std::fs::read_to_string(scenario("paper-s2-rpbc-two-arms.toml")).unwrap();
+    let text = text.replacen(
+        "name = \"arm_b\"\n",
+        "name = \"arm_b\"\nrestart = \"on-failure\"\n",
+        1,
+    );
+    assert!(text.contains("on-failure"));
+    let sc = d.join("restart.toml");
+    std::fs::write(&sc, text).unwrap();
+    let (run, summary, mcap) = start_with("restart-agent", &sc);
+    let pid = run.child_pid(&["agent", "1"]);
+    kill(pid, "KILL");
+    let (status, err) = run.finish(Duration::from_secs(30));
+    assert!(status.success(), "the run recovers: {err}");
+    assert!(
+        err.contains("agent arm_b") && err.contains("restarted"),
+        "{err}"
+    );
+    let s = json(&summary);
+    let a = agent(&s, "arm_a");
+    assert!(a["silent_since_s"].is_f64(), "arm_a never noticed: {a}");
+    assert_eq!(a["ends_silent_at_end"], 0, "arm_b did not rejoin: {a}");
+    let b = agent(&s, "arm_b");
+    assert!(b["last_sample_s"].as_f64().unwrap() >= 1.45, "{b}");
+    assert!(s["energy"]["channel_min_j"].as_f64().unwrap() >= -1e-9);
+    assert!(Summary::open(&mcap).unwrap().complete);
 }
 
 #[test]

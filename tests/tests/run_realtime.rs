@@ -59,4 +59,24 @@ fn realtime_run_reaches_consensus() {
     let rec = coop_runtime::record::Summary::open(&mcap).unwrap();
     assert!(rec.complete);
     assert!(rec.agents.iter().all(|t| t.samples.len() >= 1500));
+    // Every cycle's timing is in the MCAP too, one channel per agent; the last message of each
+    // carries the quantiles the summary reports.
+    let bytes = std::fs::read(&mcap).unwrap();
+    let mut per_agent = std::collections::BTreeMap::<String, (u64, serde_json::Value)>::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if let Some(agent) = m.channel.topic.strip_prefix("/timing/") {
+            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            let e = per_agent.entry(agent.to_string()).or_default();
+            e.0 += 1;
+            e.1 = v;
+        }
+    }
+    for a in s["run"]["agents"].as_array().unwrap() {
+        let name = a["name"].as_str().unwrap();
+        let (count, last) = &per_agent[name];
+        assert!(*count >= 1500, "{name}: {count} timing messages");
+        assert_eq!(last["cycles"], a["cycles"], "{name}: {last}");
+        assert_eq!(last["wake_q_ns"], a["wake_latency_ns"], "{name}: {last}");
+    }
 }

@@ -26,9 +26,10 @@ pub struct RunArgs {
     /// Write the run summary (the simulator's, plus timing and process events) as JSON.
     #[arg(long)]
     pub summary: Option<PathBuf>,
-    /// What to do when an agent or the emulator dies (real time).
-    #[arg(long, value_enum, default_value = "never")]
-    pub restart: Restart,
+    /// What to do when an agent or the emulator dies (real time); overrides each agent's
+    /// `restart` in the scenario (default there: never).
+    #[arg(long, value_enum)]
+    pub restart: Option<Restart>,
     /// Pin agent i to CPU (FIRST + i) modulo the CPU count (real time).
     #[arg(long, value_name = "FIRST")]
     pub pin: Option<usize>,

@@ -33,7 +33,8 @@ pub struct LaunchOptions {
     pub mode: Mode,
     pub duration_s: Option<f64>,
     pub record: Option<PathBuf>,
-    pub restart: Restart,
+    /// Overrides every process's policy (the scenario's per agent, `never` for the emulator).
+    pub restart: Option<Restart>,
     /// First CPU to pin agents to (agent i on cpu0 + i, modulo the CPUs); None: no pinning.
     pub cpu0: Option<usize>,
     /// SCHED_FIFO priority for agents (real time).
@@ -84,6 +85,8 @@ struct Proc {
     child: Option<Child>,
     /// Whether its death ends the run (the recorder) or only silences it.
     essential: bool,
+    /// What to do when it dies (real time; a non-essential process only).
+    restart: Restart,
 }
 
 struct Launcher {
@@ -95,7 +98,6 @@ struct Launcher {
     ringers: Vec<Ringer>,
     start: Instant,
     events: Vec<ProcessEvent>,
-    restart: Restart,
     failure: Option<String>,
     node: TransportNode,
 }
@@ -150,7 +152,7 @@ impl Launcher {
                 if essential {
                     self.failure.get_or_insert(format!("{name} {what}"));
                     fatal = true;
-                } else if self.restart == Restart::OnFailure {
+                } else if self.procs[i].restart == Restart::OnFailure {
                     self.spawn(i)?;
                     self.event(&name, "restarted".to_string());
                 } else {
@@ -340,6 +342,11 @@ pub fn run(
             args,
             child: None,
             essential: false,
+            restart: opts.restart.unwrap_or(if a.restart_on_failure {
+                Restart::OnFailure
+            } else {
+                Restart::Never
+            }),
         });
     }
     let mut args = vec!["netem".to_string(), "--stats".into()];
@@ -350,6 +357,7 @@ pub fn run(
         args,
         child: None,
         essential: opts.mode == Mode::LockStep,
+        restart: opts.restart.unwrap_or(Restart::Never),
     });
     let mut args = vec!["record".to_string(), "--report".into()];
     args.push(report_path.display().to_string());
@@ -363,6 +371,7 @@ pub fn run(
         args,
         child: None,
         essential: true,
+        restart: Restart::Never,
     });
     let mut l = Launcher {
         exe: std::env::current_exe().context("finding the coop binary")?,
@@ -373,7 +382,6 @@ pub fn run(
         ringers,
         start: Instant::now(),
         events: Vec::new(),
-        restart: opts.restart,
         failure: None,
         node,
     };

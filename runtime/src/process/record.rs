@@ -6,7 +6,7 @@
 use super::control::{Control, Mode};
 use super::wire::{AgentOut, Phase, RECORDER};
 use crate::observe::{AgentSample, EdgeSample, RunObserver};
-use crate::record::McapRecorder;
+use crate::record::{ExtraChannel, McapRecorder};
 use crate::scenario::Method;
 use crate::sim::agent::V2;
 use crate::sim::summary::{AgentSummary, EdgeSummary, EnergySummary, LinkSummary, Summary};
@@ -28,6 +28,10 @@ pub struct AgentRunReport {
     pub last_sample_s: Option<f64>,
     /// First time any of its ends was silent (s): a dead peer or emulator.
     pub silent_since_s: Option<f64>,
+    /// Ends silent in its last sample: 0 when every link carries packets again at the end (a
+    /// restarted peer rejoined).
+    #[serde(default)]
+    pub ends_silent_at_end: u32,
     pub cycles: u64,
     pub deadline_misses: u64,
     pub skipped: u64,
@@ -63,6 +67,35 @@ struct Aggregate {
     last: Vec<Option<AgentOut>>,
     reports: Vec<AgentRunReport>,
     mcap: Option<McapRecorder>,
+    /// Real time: one MCAP channel per agent, `/timing/<agent>`, a message per control cycle.
+    timing: Vec<ExtraChannel>,
+}
+
+/// JSON Schema of the `/timing/<agent>` messages.
+const TIMING_SCHEMA: &str = r#"{"type":"object","properties":{"k":{"type":"integer"},"cycles":{"type":"integer"},"deadline_misses":{"type":"integer"},"skipped":{"type":"integer"},"wake_latency_ns":{"type":"integer"},"compute_ns":{"type":"integer"},"wake_q_ns":{"type":"array","items":{"type":"integer"},"description":"final message only: p50, p90, p99, p99.9, p99.99, max"},"compute_q_ns":{"type":"array","items":{"type":"integer"},"description":"final message only: p50, p99, max"}},"required":["k","cycles","deadline_misses","skipped","wake_latency_ns","compute_ns"]}"#;
+
+/// One cycle's timing as a `/timing/<agent>` message (the final one carries the quantiles).
+fn timing_json(s: &AgentOut) -> String {
+    let t = &s.timing;
+    let mut j = format!(
+        "{{\"k\":{},\"cycles\":{},\"deadline_misses\":{},\"skipped\":{},\"wake_latency_ns\":{},\"compute_ns\":{}",
+        s.k, t.cycles, t.deadline_misses, t.skipped, t.wake_latency_ns, t.compute_ns
+    );
+    if s.last != 0 {
+        let list = |v: &[u64]| {
+            v.iter()
+                .map(|x| x.to_string())
+                .collect::<Vec<_>>()
+                .join(",")
+        };
+        j.push_str(&format!(
+            ",\"wake_q_ns\":[{}],\"compute_q_ns\":[{}]",
+            list(&t.wake_q_ns),
+            list(&t.compute_q_ns)
+        ));
+    }
+    j.push('}');
+    j
 }
 
 impl Aggregate {
@@ -139,6 +172,9 @@ impl Aggregate {
                         singular: s.singular != 0,
                     },
                 );
+                if let Some(ch) = self.timing.get(i) {
+                    rec.write_json(*ch, t, timing_json(s).as_bytes());
+                }
             }
             let r = &mut self.reports[i];
             r.samples += 1;
@@ -147,6 +183,10 @@ impl Aggregate {
             {
                 r.silent_since_s = Some(t);
             }
+            r.ends_silent_at_end = s.end[..s.ends as usize]
+                .iter()
+                .filter(|x| x.silent != 0)
+                .count() as u32;
             r.cycles = s.timing.cycles;
             r.deadline_misses = s.timing.deadline_misses;
             r.skipped = s.timing.skipped;
@@ -294,8 +334,18 @@ pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> anyhow::Resu
         }
         None => None,
     };
+    let mut timing = Vec::new();
     if let Some(r) = recorder.as_mut() {
         r.start(&sim::meta(&sc))?;
+        if ctl.mode == Mode::RealTime {
+            for a in &sc.agents {
+                timing.push(r.add_json_channel(
+                    &format!("/timing/{}", a.name),
+                    "coop.AgentTiming",
+                    TIMING_SCHEMA,
+                )?);
+            }
+        }
     }
     let couplings = sc
         .edges
@@ -328,6 +378,7 @@ pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> anyhow::Resu
             })
             .collect(),
         mcap: recorder,
+        timing,
         sc: sc.clone(),
     };
     let port = ctl.port(&node_t, RECORDER, sc.agents.len() as u32 + 1)?;

@@ -104,6 +104,9 @@ pub struct RawAgent {
     pub leader: Option<RawLeader>,
     /// The robot `coop run` drives; default the simulated plant. `coop sim` always simulates.
     pub backend: Option<RawBackend>,
+    /// `coop run`, real time: `"never"` (default) or `"on-failure"`: start the agent's process
+    /// again when it dies; it rejoins the run at its current step.
+    pub restart: Option<Spanned<String>>,
 }
 
 /// `backend = { kind = "sim" }` (default),

@@ -179,6 +179,8 @@ pub struct AgentSpec {
     pub name: String,
     pub model: ModelSpec,
     pub backend: BackendSpec,
+    /// `coop run`: start the agent's process again when it dies (`restart = "on-failure"`).
+    pub restart_on_failure: bool,
     pub q0: Vec<f64>,
     pub q_dot0: Vec<f64>,
     pub ida: Option<IdaSpec>,
@@ -788,10 +790,26 @@ impl Check<'_> {
             Some(b) => self.backend(b, &model, i)?,
             None => BackendSpec::Sim,
         };
+        let restart_on_failure = match &a.restart {
+            None => false,
+            Some(r) => match r.get_ref().as_str() {
+                "never" => false,
+                "on-failure" => true,
+                other => {
+                    return self.err(
+                        r.span(),
+                        &field("restart"),
+                        other,
+                        "must be \"never\" or \"on-failure\"",
+                    )
+                }
+            },
+        };
         Ok(AgentSpec {
             name,
             model,
             backend,
+            restart_on_failure,
             q0,
             q_dot0,
             ida,
