@@ -37,7 +37,7 @@ pub struct Duplicate {
 }
 
 /// Link-side counters and energies (J, wave energy `Ts/2 |s|^2` with the sender's period).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LinkStats {
     pub packets_sent: u64,
     /// Dropped by the loss model.

@@ -23,10 +23,8 @@ fn strip(mut v: serde_json::Value) -> serde_json::Value {
     let o = v.as_object_mut().unwrap();
     o.remove("wall_time_s");
     o.remove("run");
-    // The per-link ledger lives in two processes (the emulator's link counters and the receiving
-    // agent's); `coop run` does not gather it into its summary yet, so it is compared only in
-    // `coop sim`. Every trajectory, edge error and channel ledger below is compared exactly.
-    assert!(o.remove("links").is_some());
+    // Everything else, the per-link ledger included (the emulator's link counters merged with
+    // the receiving agents'), is compared exactly.
     v
 }
 

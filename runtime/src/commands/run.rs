@@ -74,6 +74,9 @@ pub struct NetemArgs {
     /// Where to write the agent → emulator hop latency (JSON) at the end.
     #[arg(long)]
     pub stats: Option<PathBuf>,
+    /// Where to write every directed link's counters and energies (JSON) at the end.
+    #[arg(long)]
+    pub links: Option<PathBuf>,
 }
 
 #[derive(clap::Args, Debug)]
@@ -106,7 +109,7 @@ pub fn agent(a: AgentArgs) -> Result<(), Failure> {
 
 pub fn netem(a: NetemArgs) -> Result<(), Failure> {
     let ctl = control(&a.common)?;
-    netem::run(ctl, a.stats).map_err(Failure::Runtime)
+    netem::run(ctl, a.stats, a.links).map_err(Failure::Runtime)
 }
 
 pub fn record(a: RecordArgs) -> Result<(), Failure> {

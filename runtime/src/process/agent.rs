@@ -134,6 +134,9 @@ impl AgentProcess {
                 wave: tick.wave,
                 power_w: tick.power_w,
                 received: end.stats().packets_received,
+                late: end.stats().packets_late,
+                rejected: end.stats().packets_rejected,
+                energy_used_j: end.stats().energy_used_j,
                 silent: 0,
                 _pad: 0,
             };

@@ -349,8 +349,11 @@ pub fn run(
             }),
         });
     }
+    let netem_links = tmp.join("links.json");
     let mut args = vec!["netem".to_string(), "--stats".into()];
     args.push(netem_stats.display().to_string());
+    args.push("--links".into());
+    args.push(netem_links.display().to_string());
     args.extend(common.clone());
     procs.push(Proc {
         name: "netem".into(),
@@ -489,6 +492,10 @@ pub fn run(
             let hop = read_json(&netem_stats);
             let mut summary = rep.summary;
             summary.wall_time_s = wall;
+            // The per-link ledger: the emulator's link counters with the receiving agent's.
+            if let Some(links) = read_json::<Vec<[coop_network::LinkStats; 2]>>(&netem_links) {
+                summary.links = link_ledger(scenario, &links, &rep.agents);
+            }
             Some(RunSummary {
                 summary,
                 run: RunReport {
@@ -508,6 +515,45 @@ pub fn run(
     };
     let _ = std::fs::remove_dir_all(&tmp);
     Ok((summary, l.failure.clone()))
+}
+
+/// Each directed link's ledger, as `coop sim` makes it: the link's counters (`links[e][d]`,
+/// d = 0 is a -> b) merged with its receiver's end (the last sample the recorder saw).
+fn link_ledger(
+    scenario: &crate::scenario::Scenario,
+    links: &[[coop_network::LinkStats; 2]],
+    agents: &[super::record::AgentRunReport],
+) -> Vec<crate::sim::summary::LinkSummary> {
+    let mut out = Vec::new();
+    for (e, (spec, pair)) in scenario.edges.iter().zip(links).enumerate() {
+        let ends = [spec.a, spec.b];
+        for d in 0..2 {
+            let (from, to) = (ends[d], ends[1 - d]);
+            let Some(end) = agents
+                .get(to)
+                .and_then(|a| a.ends.iter().find(|x| x.edge as usize == e))
+            else {
+                continue;
+            };
+            let receiver = coop_network::ReceiveStats {
+                packets_received: end.received,
+                packets_late: end.late,
+                packets_rejected: end.rejected,
+                energy_used_j: end.energy_used_j,
+                ..Default::default()
+            };
+            out.push(
+                coop_network::LinkLedger::from_parts(
+                    &scenario.agents[from].name,
+                    &scenario.agents[to].name,
+                    &pair[d],
+                    &receiver,
+                )
+                .into(),
+            );
+        }
+    }
+    out
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {

@@ -69,10 +69,24 @@ impl Netem {
     }
 }
 
-/// Runs the emulator until the launcher says stop; then writes the tx-hop latency to `stats`.
-pub fn run(ctl: Control, stats: Option<std::path::PathBuf>) -> anyhow::Result<()> {
+/// Runs the emulator until the launcher says stop; then writes the tx-hop latency to `stats`
+/// and every link's counters to `links` (`[[a -> b, b -> a], ...]` in edge order).
+pub fn run(
+    ctl: Control,
+    stats: Option<std::path::PathBuf>,
+    links: Option<std::path::PathBuf>,
+) -> anyhow::Result<()> {
     let mut net = None;
     let result = run_inner(&ctl, &mut net);
+    if let (Some(path), Some(net)) = (links, net.as_ref()) {
+        let s: &Netem = net;
+        let all: Vec<[coop_network::LinkStats; 2]> = s
+            .links
+            .iter()
+            .map(|pair| [*pair[0].stats(), *pair[1].stats()])
+            .collect();
+        std::fs::write(&path, serde_json::to_vec(&all)?)?;
+    }
     if let (Some(path), Some(net)) = (stats, net.as_ref()) {
         let s: &Netem = net;
         let json = serde_json::to_string_pretty(&s.hop_tx.snapshot().summary())?;
@@ -119,7 +133,13 @@ fn run_inner(ctl: &Control, slot: &mut Option<Netem>) -> anyhow::Result<()> {
                     net.release(k as f64 * ts)?;
                     port.ack(Phase::Netem, k)?;
                 }
-                (Phase::Stop, _) => return Ok(()),
+                (Phase::Stop, _) => {
+                    // The last step's packets were sent but are never due: count them on their
+                    // links as the simulator does (sent at t = steps * Ts, then in flight).
+                    let t_last = ctl.steps as f64 * ts;
+                    net.take(|_| t_last)?;
+                    return Ok(());
+                }
                 _ => {}
             }
         },

@@ -32,6 +32,9 @@ pub struct AgentRunReport {
     /// restarted peer rejoined).
     #[serde(default)]
     pub ends_silent_at_end: u32,
+    /// Its receiving ends at its last sample, for the run's per-link ledger.
+    #[serde(default)]
+    pub ends: Vec<EndReport>,
     pub cycles: u64,
     pub deadline_misses: u64,
     pub skipped: u64,
@@ -41,6 +44,18 @@ pub struct AgentRunReport {
     pub compute_ns: Option<[u64; 3]>,
     /// Emulator release → read by this agent (ns): p50, p99, max.
     pub netem_to_agent_ns: Option<[u64; 3]>,
+}
+
+/// One receiving end of an agent at its last sample.
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize, PartialEq)]
+pub struct EndReport {
+    pub edge: u32,
+    /// 0: the agent is the edge's `a`, 1: its `b`.
+    pub slot: u32,
+    pub received: u64,
+    pub late: u64,
+    pub rejected: u64,
+    pub energy_used_j: f64,
 }
 
 /// What the recorder hands the launcher.
@@ -183,6 +198,17 @@ impl Aggregate {
             {
                 r.silent_since_s = Some(t);
             }
+            r.ends = s.end[..s.ends as usize]
+                .iter()
+                .map(|x| EndReport {
+                    edge: x.edge,
+                    slot: x.slot,
+                    received: x.received,
+                    late: x.late,
+                    rejected: x.rejected,
+                    energy_used_j: x.energy_used_j,
+                })
+                .collect();
             r.ends_silent_at_end = s.end[..s.ends as usize]
                 .iter()
                 .filter(|x| x.silent != 0)

@@ -108,6 +108,11 @@ pub struct EndOut {
     pub power_w: f64,
     /// Packets received on this end so far.
     pub received: u64,
+    /// Valid packets not used (stale, duplicate, superseded) and packets refused, so far.
+    pub late: u64,
+    pub rejected: u64,
+    /// Energy drawn from the channel at this end so far (J).
+    pub energy_used_j: f64,
     /// 1 when no packet arrived for longer than the silence timeout (peer or emulator dead).
     pub silent: u32,
     pub _pad: u32,
