@@ -93,5 +93,53 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+/// The real law: `RPbc::prepare` (one pass of the recursive dynamics through
+/// `MechanicalModel::terms`) and `RPbc::torque`, Thm 3 and Thm 4 with the flange-height subtask,
+/// on the Panda placed in the cooperative plane (what `coop run` runs at 1 kHz).
+fn bench_law(c: &mut Criterion) {
+    use coop_agents::laws::r_pbc::NullSpace;
+    use coop_agents::laws::{ConstantInertia, RPbc, SingularityGuard, Theorem6Form};
+    use coop_agents::models::panda::{FlangeHeightPotential, HeldHeight};
+    use coop_agents::models::Placed;
+    let inner = model();
+    let placed = Placed {
+        inner: inner.clone(),
+        offset: Vector::<2>::new(-0.55, 0.0),
+    };
+    let (q, v) = state();
+    let tau_c = Vector::<2>::new(0.3, -0.1);
+    let mz = Matrix::<2, 2>::identity() * 0.015;
+    let thm4 = RPbc {
+        lambda: 1.0,
+        gamma: 3.0,
+        inertia: ConstantInertia::new(mz).expect("M_z > 0"),
+        null_space: Some(NullSpace {
+            xi: 1.0,
+            subtask: HeldHeight {
+                model: inner,
+                potential: FlangeHeightPotential { k: 2.0, z_ref: 0.4 },
+            },
+        }),
+        guard: SingularityGuard::default(),
+        form: Theorem6Form::Corrected,
+    };
+    c.bench_function("panda/r-pbc-thm4-step", |b| {
+        b.iter(|| {
+            let p = thm4.prepare(&placed, black_box(&q), black_box(&v));
+            thm4.torque(&p, black_box(&tau_c), 0.0)
+        })
+    });
+    let thm3 = RPbc {
+        null_space: None,
+        ..thm4.clone()
+    };
+    c.bench_function("panda/r-pbc-thm3-step", |b| {
+        b.iter(|| {
+            let p = thm3.prepare(&placed, black_box(&q), black_box(&v));
+            thm3.torque(&p, black_box(&tau_c), 0.0)
+        })
+    });
+}
+
+criterion_group!(benches, bench, bench_law);
 criterion_main!(benches);

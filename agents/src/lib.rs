@@ -12,4 +12,4 @@ pub mod model;
 pub mod models;
 pub mod plant;
 pub mod potentials;
-pub use model::{Matrix, MechanicalModel, Vector};
+pub use model::{Matrix, MechanicalModel, ModelTerms, Vector};

@@ -14,6 +14,24 @@ pub type Vector<const R: usize> = SVector<f64, R>;
 /// Matrix of fixed size.
 pub type Matrix<const R: usize, const C: usize> = SMatrix<f64, R, C>;
 
+/// The state-dependent terms a cooperative law needs at one `(q, q_dot)`, from
+/// [`MechanicalModel::terms`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModelTerms<const N: usize, const L: usize> {
+    /// `M(q)`.
+    pub mass: Matrix<N, N>,
+    /// `dM/dt` along `q_dot`.
+    pub mass_dot: Matrix<N, N>,
+    /// `dH/dq` at fixed momentum (eq. 1c).
+    pub dh_dq: Vector<N>,
+    /// `z(q)`.
+    pub z: Vector<L>,
+    /// `J(q)` (eq. 2).
+    pub jac: Matrix<L, N>,
+    /// `dJ/dt` along `q_dot`.
+    pub jac_dot: Matrix<L, N>,
+}
+
 /// A simple mechanical system (paper eq. 1) with `N` configuration coordinates, `M` inputs and
 /// `L` cooperative (end-effector) coordinates. Units are SI throughout.
 ///
@@ -49,6 +67,20 @@ pub trait MechanicalModel<const N: usize, const M: usize, const L: usize> {
 
     /// Time derivative `dJ/dt = sum_k dJ/dq_k q_dot_k` along `q_dot`.
     fn jacobian_dot(&self, q: &Vector<N>, q_dot: &Vector<N>) -> Matrix<L, N>;
+
+    /// `M`, `dM/dt`, `dH/dq`, `z`, `J`, `dJ/dt` at once. The default asks each method in turn;
+    /// a model with a one-pass algorithm (the Panda's recursive dynamics) overrides it so that a
+    /// law's step walks the chain once instead of six times.
+    fn terms(&self, q: &Vector<N>, q_dot: &Vector<N>) -> ModelTerms<N, L> {
+        ModelTerms {
+            mass: self.mass_matrix(q),
+            mass_dot: self.mass_matrix_dot(q, q_dot),
+            dh_dq: self.hamiltonian_gradient(q, q_dot),
+            z: self.end_effector(q),
+            jac: self.jacobian(q),
+            jac_dot: self.jacobian_dot(q, q_dot),
+        }
+    }
 
     /// `dH/dq` at fixed momentum: `dV/dq + kinetic_gradient` (eq. 1c).
     fn hamiltonian_gradient(&self, q: &Vector<N>, q_dot: &Vector<N>) -> Vector<N> {

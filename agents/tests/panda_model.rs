@@ -440,3 +440,31 @@ fn gaz_friction_vanishes_at_rest_and_grows_with_speed() {
         );
     }
 }
+
+/// The one-pass `terms` (what the r-PBC law calls) agrees with the separate trait methods
+/// (each checked above against finite differences) for both parameter sets.
+#[test]
+fn one_pass_terms_equal_the_separate_methods() {
+    for model in [urdf_model(), PandaModel::gaz_identified()] {
+        for (q, v) in states(11, 50) {
+            let t = model.terms(&q, &v);
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + b.abs());
+            let all = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| close(*x, *y));
+            assert!(all(t.mass.as_slice(), model.mass_matrix(&q).as_slice()));
+            assert!(all(
+                t.mass_dot.as_slice(),
+                model.mass_matrix_dot(&q, &v).as_slice()
+            ));
+            assert!(all(
+                t.dh_dq.as_slice(),
+                model.hamiltonian_gradient(&q, &v).as_slice()
+            ));
+            assert!(all(t.z.as_slice(), model.end_effector(&q).as_slice()));
+            assert!(all(t.jac.as_slice(), model.jacobian(&q).as_slice()));
+            assert!(all(
+                t.jac_dot.as_slice(),
+                model.jacobian_dot(&q, &v).as_slice()
+            ));
+        }
+    }
+}

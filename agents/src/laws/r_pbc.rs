@@ -147,14 +147,13 @@ impl<Mz, Vp> RPbc<Mz, Vp> {
     where
         Mo: MechanicalModel<N, N, L>,
     {
-        let jac = model.jacobian(q);
-        let mass = model.mass_matrix(q);
-        let m_dot = model.mass_matrix_dot(q, q_dot);
+        // Every model term at once (one pass of the Panda's recursive dynamics).
+        let t = model.terms(q, q_dot);
+        let (jac, mass, z) = (t.jac, t.mass, t.z);
         let m_inv_m_dot = match mass.cholesky() {
-            Some(c) => c.solve(&m_dot),
+            Some(c) => c.solve(&t.mass_dot),
             None => Matrix::zeros(),
         };
-        let z = model.end_effector(q);
         let z_dot = jac * q_dot;
         RPbcPrepared {
             q: *q,
@@ -163,10 +162,10 @@ impl<Mz, Vp> RPbc<Mz, Vp> {
             z_dot,
             r: z_dot + z * self.lambda,
             jac,
-            jac_dot: model.jacobian_dot(q, q_dot),
+            jac_dot: t.jac_dot,
             mass,
             m_inv_m_dot,
-            dh_dq: model.hamiltonian_gradient(q, q_dot),
+            dh_dq: t.dh_dq,
             pinv: RightPseudoInverse::new(&jac, &self.guard),
         }
     }

@@ -2,7 +2,7 @@
 //! offset (e.g. where a Panda's base stands relative to the lab's origin). Everything else is the
 //! inner model's; the Jacobian and its derivative are unchanged.
 
-use crate::model::{Matrix, MechanicalModel, Vector};
+use crate::model::{Matrix, MechanicalModel, ModelTerms, Vector};
 
 /// `z = z_inner(q) + offset`.
 #[derive(Clone, Debug, PartialEq)]
@@ -47,6 +47,11 @@ impl<const N: usize, const M: usize, const L: usize, Mo: MechanicalModel<N, M, L
     }
     fn hamiltonian_gradient(&self, q: &Vector<N>, q_dot: &Vector<N>) -> Vector<N> {
         self.inner.hamiltonian_gradient(q, q_dot)
+    }
+    fn terms(&self, q: &Vector<N>, q_dot: &Vector<N>) -> ModelTerms<N, L> {
+        let mut t = self.inner.terms(q, q_dot);
+        t.z += self.offset;
+        t
     }
     fn energy(&self, q: &Vector<N>, q_dot: &Vector<N>) -> f64 {
         self.inner.energy(q, q_dot)

@@ -37,7 +37,7 @@ use nalgebra::{
     Isometry3, Matrix3, Rotation3, SMatrix, SVector, Translation3, UnitQuaternion, Vector3,
 };
 
-use crate::model::{Matrix, MechanicalModel, Vector};
+use crate::model::{Matrix, MechanicalModel, ModelTerms, Vector};
 
 pub use chain::{ChainJoint, PandaChain, RigidBodyInertia, PANDA_DOF};
 pub use error::PandaModelError;
@@ -311,6 +311,19 @@ impl MechanicalModel<7, 7, 2> for PandaModel {
         self.flange_jacobian_dot(q, q_dot)
             .fixed_rows::<2>(0)
             .into_owned()
+    }
+
+    /// One pass of the recursive algorithms ([`PandaModel::dynamics`]) for every term.
+    fn terms(&self, q: &Vector<7>, q_dot: &Vector<7>) -> ModelTerms<7, 2> {
+        let d = self.dynamics(q, q_dot);
+        ModelTerms {
+            mass: d.mass,
+            mass_dot: d.mass_dot,
+            dh_dq: d.hamiltonian_gradient,
+            z: Vector::<2>::new(d.flange_position.x, d.flange_position.y),
+            jac: d.flange_jacobian.fixed_rows::<2>(0).into_owned(),
+            jac_dot: d.flange_jacobian_dot.fixed_rows::<2>(0).into_owned(),
+        }
     }
 
     /// Base, the seven joint origins and the flange, projected on the base x-y plane.
