@@ -227,6 +227,17 @@ impl Link {
         true
     }
 
+    /// Due time (s, on the sender's clock) of the packet [`Link::deliver_due`] would hand over
+    /// first, or `None` when nothing is in flight. A real-time emulator sleeps until it.
+    pub fn next_due(&self) -> Option<f64> {
+        self.in_flight.peek().map(|top| top.due_s)
+    }
+
+    /// The packet [`Link::deliver_due`] would hand over first, with its due time (s).
+    pub fn peek_next(&self) -> Option<(f64, &WavePacket)> {
+        self.in_flight.peek().map(|top| (top.due_s, &top.packet))
+    }
+
     /// Hand every packet due by `t_now_s` to `deliver`, earliest first. Returns how many.
     pub fn deliver_due(&mut self, t_now_s: f64, mut deliver: impl FnMut(&WavePacket)) -> usize {
         let mut n = 0;
@@ -243,5 +254,46 @@ impl Link {
             n += 1;
         }
         n
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn packet(seq: u64, t_send_s: f64) -> WavePacket {
+        WavePacket::new(PayloadKind::Wave, 0, 0, seq, t_send_s, &[0.1, -0.2], 0.0)
+    }
+
+    #[test]
+    fn next_due_is_the_earliest_in_flight_and_what_deliver_due_hands_over() {
+        let ts = 1e-3;
+        let mut link = Link::new(DelayModel::constant(0.02), LossModel::None, 7, ts, 64)
+            .with_reorder(Reorder {
+                probability: 0.5,
+                max_extra_s: 0.01,
+            });
+        assert_eq!(link.next_due(), None);
+        assert!(link.peek_next().is_none());
+        for k in 0..40 {
+            link.send(&packet(k, k as f64 * ts), k as f64 * ts);
+        }
+        let mut last = f64::NEG_INFINITY;
+        while let Some(due) = link.next_due() {
+            let (peek_due, p) = link.peek_next().expect("in flight");
+            assert_eq!(peek_due, due);
+            // Due = send time + 20 ms + the reordering extra.
+            assert!(due >= p.t_send_s + 0.02 - 1e-12 && due <= p.t_send_s + 0.03 + 1e-12);
+            assert!(due >= last, "due times come out in order");
+            last = due;
+            let expected_seq = p.seq;
+            // Nothing is due just before it; at it, exactly the peeked packet (and ties) go.
+            assert_eq!(link.deliver_due(due - 1e-6, |_| {}), 0);
+            let mut got = Vec::new();
+            link.deliver_due(due, |q| got.push(q.seq));
+            assert_eq!(got.first(), Some(&expected_seq));
+        }
+        assert_eq!(link.in_flight(), 0);
+        assert_eq!(link.stats().packets_delivered, 40);
     }
 }

@@ -33,7 +33,7 @@ enum Command {
     Netem(commands::run::NetemArgs),
     #[command(hide = true)]
     Record(commands::run::RecordArgs),
-    /// Latency and jitter measurements (jitter, ipc).
+    /// Latency and jitter measurements (jitter, ipc, netem, loop).
     Bench(coop_runtime::bench::BenchArgs),
     /// Run a hardware emulator as a process, for end-to-end runs without the robots.
     #[command(subcommand)]

@@ -244,3 +244,81 @@ fn base64_decode(s: &str) -> Vec<u8> {
     }
     out
 }
+
+#[test]
+fn netem_and_loop_reports_round_trip() {
+    use coop_runtime::bench::netem::{Load, NetemReport, TwoHop, NETEM_SCHEMA};
+    use coop_runtime::bench::run_loop::{LoopReport, LOOP_SCHEMA};
+    use coop_runtime::process::timing::AgentStages;
+    let report = NetemReport {
+        schema: NETEM_SCHEMA.into(),
+        priority: 80,
+        cpu: 0,
+        peer_cpu: 1,
+        machine: MachineFacts::default(),
+        rt_driver: RtReport::default(),
+        two_hop: Some(TwoHop {
+            round_trips: 3,
+            warmup: 0,
+            iceoryx2_raw: summary(),
+            coop: summary(),
+            coop_to_netem: summary(),
+            coop_in_netem: summary(),
+            coop_from_netem: summary(),
+            ratio_p50: 1.0,
+            ratio_p99: 1.0,
+        }),
+        load: Load {
+            links: 100,
+            rate_hz: 1000.0,
+            duration_s: 10.0,
+            delay_ms: 2.0,
+            sent: 3,
+            received: 3,
+            release_error: summary(),
+            sender_to_netem: summary(),
+            netem_to_receiver: summary(),
+            sender_wake: summary(),
+        },
+    };
+    let json = serde_json::to_value(&report).unwrap();
+    assert_eq!(json["load"]["release_error"]["p99_ns"], summary().p99_ns);
+    let back: NetemReport = serde_json::from_value(json).unwrap();
+    assert_eq!(back, report);
+
+    // An agent's stages, fed by hand: every stage once, one packet read a step late.
+    let stages = AgentStages::new(1_000_000);
+    stages.step.record(40_000);
+    let mut stages = stages;
+    let mut w = coop_runtime::process::wire::WireWave::sent(
+        coop_network::WavePacket::new(coop_network::PayloadKind::Wave, 0, 0, 1, 0.0, &[0.0], 0.0),
+        1_000,
+    );
+    w.netem_in_ns = 3_000;
+    w.netem_out_ns = 10_000;
+    w.due_ns = 9_000;
+    w.due_k = 4;
+    stages.record_packet(&w, 15_000, 5);
+    let agent = stages.report("a", 1_000_000, 0, 0);
+    assert_eq!((agent.reads_on_time, agent.reads_late), (0, 1));
+    assert_eq!(agent.packets.agent_to_netem.max_ns, 2_000);
+    assert_eq!(agent.packets.netem_hold.max_ns, 7_000);
+    assert_eq!(agent.packets.release_error.max_ns, 1_000);
+    assert_eq!(agent.packets.netem_to_agent.max_ns, 5_000);
+    assert_eq!(agent.packets.end_to_end.max_ns, 14_000);
+    let report = LoopReport {
+        schema: LOOP_SCHEMA.into(),
+        scenario: "x.toml".into(),
+        duration_s: 1.0,
+        period_ns: 1_000_000,
+        machine: MachineFacts::default(),
+        agents: vec![agent],
+        netem: None,
+        run_failure: None,
+    };
+    let json = serde_json::to_value(&report).unwrap();
+    assert_eq!(json["agents"][0]["stages"]["step"]["count"], 1);
+    assert_eq!(json["agents"][0]["reads_late"], 1);
+    let back: LoopReport = serde_json::from_value(json).unwrap();
+    assert_eq!(back, report);
+}

@@ -15,6 +15,8 @@ pub enum BenchError {
     Link { transport: String, reason: String },
     #[error(transparent)]
     Transport(#[from] crate::transport::TransportError),
+    #[error("{what}: {reason}")]
+    Run { what: String, reason: String },
     #[error("the measuring thread panicked")]
     ThreadPanicked,
 }

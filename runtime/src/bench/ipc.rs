@@ -648,3 +648,31 @@ pub fn run(args: &IpcArgs) -> Result<IpcReport, BenchError> {
     drop(session);
     Ok(report)
 }
+
+/// Raw iceoryx2 round trips (128-byte probes, event wake-ups, SCHED_FIFO `priority` when
+/// positive) between the calling thread and an echoing `coop bench ipc-peer` on `peer_cpu`:
+/// the two-hop baseline of other benchmarks. The caller applies its own RT setup.
+pub(crate) fn raw_iceoryx2_round_trips(
+    count: u64,
+    warmup: u64,
+    cpu: usize,
+    peer_cpu: usize,
+    priority: i32,
+) -> Result<LatencySnapshot, BenchError> {
+    let args = IpcArgs {
+        payload: 128,
+        count,
+        warmup,
+        wake: Wake::Event,
+        cpu,
+        peer_cpu,
+        priority,
+        pm_qos: false,
+        links: vec![Link::Iceoryx2],
+        json: None,
+        hist: None,
+        plot: None,
+    };
+    let bar = indicatif::ProgressBar::hidden();
+    measure_link::<96>(&args, Link::Iceoryx2, &bar, 0).map(|m| m.rtt)
+}

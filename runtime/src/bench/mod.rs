@@ -6,8 +6,10 @@ pub mod error;
 pub mod ipc;
 pub mod ipc_links;
 pub mod jitter;
+pub mod netem;
 pub mod output;
 pub mod progress;
+pub mod run_loop;
 pub mod table;
 
 pub use error::BenchError;
@@ -29,6 +31,14 @@ pub enum BenchCommand {
     /// The echoing peer of `coop bench ipc` (started by it).
     #[command(hide = true)]
     IpcPeer(ipc::IpcPeerArgs),
+    /// The real-time network emulator: release error under load, and its two hops against
+    /// raw iceoryx2.
+    Netem(netem::NetemArgs),
+    /// The emulator process of `coop bench netem` (started by it).
+    #[command(hide = true)]
+    NetemPeer(netem::NetemPeerArgs),
+    /// Where the time of a real-time `coop run` goes, per agent and stage.
+    Loop(run_loop::LoopArgs),
 }
 
 /// Runs one benchmark.
@@ -37,5 +47,8 @@ pub fn run(args: BenchArgs) -> Result<(), BenchError> {
         BenchCommand::Jitter(a) => jitter::run(&a).map(|_| ()),
         BenchCommand::Ipc(a) => ipc::run(&a).map(|_| ()),
         BenchCommand::IpcPeer(a) => ipc::peer(&a),
+        BenchCommand::Netem(a) => netem::run(&a).map(|_| ()),
+        BenchCommand::NetemPeer(a) => netem::peer(&a),
+        BenchCommand::Loop(a) => run_loop::run(&a).map(|_| ()),
     }
 }

@@ -93,3 +93,29 @@ pub fn print_context(machine: &MachineFacts, rt: &RtReport) {
         if rt.pm_qos_held { "held" } else { "not held" },
     );
 }
+
+/// Prints one row per named summary (a stage, a leg): count, min, p50, p90, p99, p99.9,
+/// p99.99, max (µs).
+pub fn print_rows_table(rows: &[(&str, &LatencySummary)]) {
+    let width = rows.iter().map(|(n, _)| n.len()).max().unwrap_or(0).max(10) + 2;
+    let mut header = format!("{:<width$}{:>10}", "(us)", "count");
+    for h in ["min", "p50", "p90", "p99", "p99.9", "p99.99", "max"] {
+        header += &format!("{h:>10}");
+    }
+    println!("{header}");
+    for (name, s) in rows {
+        let mut line = format!("{name:<width$}{:>10}", s.count);
+        for v in [
+            s.min_ns,
+            s.p50_ns,
+            s.p90_ns,
+            s.p99_ns,
+            s.p99_9_ns,
+            s.p99_99_ns,
+            s.max_ns,
+        ] {
+            line += &format!("{:>10}", us(v));
+        }
+        println!("{line}");
+    }
+}

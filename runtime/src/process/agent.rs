@@ -8,6 +8,7 @@
 //! this process's clock); a hardware backend takes its place behind the same Node.
 
 use super::control::{Control, Mode};
+use super::timing::{self, AgentStages};
 use super::wire::{agent_process, AgentOut, EndOut, Phase, TimingOut, WireWave};
 use crate::rt::{CatchUp, Clock, LatencyStats, MonotonicClock, PeriodicClock, RtRequest};
 use crate::sim::agent::{MAX_N, V2};
@@ -35,6 +36,8 @@ pub struct AgentProcess {
     timing: TimingOut,
     error: Option<anyhow::Error>,
     hop_rx: LatencyStats,
+    /// Real time: where each step and each read packet's trip went (ns).
+    stages: AgentStages,
     /// The step the plant is at (it advanced through every step before it).
     next_k: u64,
 }
@@ -87,8 +90,18 @@ impl AgentProcess {
             timing: TimingOut::default(),
             error: None,
             hop_rx: LatencyStats::new(0),
+            stages: AgentStages::new((sc.period_s * 1e9).round() as u64),
             next_k: 0,
         })
+    }
+
+    /// `CLOCK_MONOTONIC` in real time, 0 in lock-step (which times nothing).
+    fn stamp(&self) -> u64 {
+        if self.realtime {
+            MonotonicClock::read()
+        } else {
+            0
+        }
     }
 
     /// Step `k`: exactly the simulator's order for one node. RT-safe: no allocation.
@@ -101,22 +114,28 @@ impl AgentProcess {
             self.next_k += 1;
         }
         self.next_k = k + 1;
+        let t0 = self.stamp();
         self.node.measure();
         let z_edge = self.node.agent.z();
+        let t1 = self.stamp();
         for (j, rx) in self.rx.iter().enumerate() {
             let edge = self.node.ends[j].edge;
             while let Some(w) = rx.try_receive()? {
                 self.node.receive(edge, &w.packet);
                 self.last_rx_ns[j] = now_ns;
                 if self.realtime {
-                    self.hop_rx
-                        .record(MonotonicClock::read().saturating_sub(w.netem_out_ns));
+                    let read_ns = MonotonicClock::read();
+                    self.hop_rx.record(read_ns.saturating_sub(w.netem_out_ns));
+                    self.stages.record_packet(&w, read_ns, k);
                 }
             }
         }
+        let t2 = self.stamp();
         let sample = &mut self.sample;
         let tx = &self.tx;
         let error = &mut self.error;
+        let realtime = self.realtime;
+        let mut publish_ns = 0u64;
         let mut j = 0;
         self.node.exchange(k, t, |end, tick, packet| {
             sample.end[j] = EndOut {
@@ -129,14 +148,12 @@ impl AgentProcess {
                 _pad: 0,
             };
             if let Some(p) = packet {
-                let w = WireWave {
-                    packet: *p,
-                    sent_ns: MonotonicClock::read(),
-                    netem_in_ns: 0,
-                    netem_out_ns: 0,
-                };
-                if let Err(e) = tx[j].send(w) {
+                let sent_ns = MonotonicClock::read();
+                if let Err(e) = tx[j].send(WireWave::sent(*p, sent_ns)) {
                     error.get_or_insert(e.into());
+                }
+                if realtime {
+                    publish_ns += MonotonicClock::read().saturating_sub(sent_ns);
                 }
             }
             j += 1;
@@ -144,9 +161,11 @@ impl AgentProcess {
         if let Some(e) = self.error.take() {
             return Err(e);
         }
+        let t3 = self.stamp();
         self.node
             .command(t)
             .map_err(|fault| anyhow!("agent {}: {fault}", self.name))?;
+        let t4 = self.stamp();
         let s = self.node.agent.signals();
         let z = self.node.agent.z();
         let o = &mut self.sample;
@@ -183,8 +202,20 @@ impl AgentProcess {
         o.last = u32::from(k >= self.steps);
         o.timing = self.timing;
         self.out.send(*o)?;
+        let t5 = self.stamp();
         if k < self.steps {
             self.node.agent.advance(self.ts, self.substeps);
+        }
+        if self.realtime {
+            let t6 = MonotonicClock::read();
+            let s = &self.stages;
+            s.state_read.record(t1 - t0);
+            s.receive.record(t2 - t1);
+            s.control.record((t3 - t2).saturating_sub(publish_ns));
+            s.publish.record(publish_ns);
+            s.command.record(t4 - t3);
+            s.output.record(t5 - t4);
+            s.plant.record(t6 - t5);
         }
         Ok(())
     }
@@ -234,8 +265,6 @@ pub fn run(
                 ..RtRequest::default()
             });
             let period_ns = (me.ts * 1e9).round() as u64;
-            let wake = LatencyStats::new(period_ns);
-            let compute = LatencyStats::new(period_ns);
             // A process (re)started after the shared start joins the grid at the next point:
             // a restarted agent rejoins with a fresh plant at the run's current step.
             let now = MonotonicClock::read();
@@ -257,13 +286,13 @@ pub fn run(
             loop {
                 let tick = clock.wait();
                 let k = (k0 + tick.index - 1).min(me.steps);
-                wake.record(tick.latency_ns);
+                me.stages.wake.record(tick.latency_ns);
                 me.timing.cycles += 1;
                 me.timing.wake_latency_ns = tick.latency_ns;
                 me.timing.skipped = clock.counters().skipped;
                 if k >= me.steps {
-                    let w = wake.snapshot().summary();
-                    let c = compute.snapshot().summary();
+                    let w = me.stages.wake.snapshot().summary();
+                    let c = me.stages.step.snapshot().summary();
                     me.timing.wake_q_ns = [
                         w.p50_ns,
                         w.p90_ns,
@@ -280,13 +309,20 @@ pub fn run(
                 let done = MonotonicClock.now();
                 let used = done.saturating_sub(tick.deadline);
                 me.timing.compute_ns = done.saturating_sub(tick.woke);
-                compute.record(me.timing.compute_ns);
+                me.stages.step.record(me.timing.compute_ns);
                 if used > period_ns {
                     me.timing.deadline_misses += 1;
                 }
                 if k >= me.steps {
                     break;
                 }
+            }
+            if let Some(dir) = timing::timing_dir() {
+                let t = &me.timing;
+                let report = me
+                    .stages
+                    .report(&name, period_ns, t.deadline_misses, t.skipped);
+                timing::write_report(&dir, &timing::agent_file(&name), &report)?;
             }
             port.ack(Phase::Done, me.steps)?;
             loop {

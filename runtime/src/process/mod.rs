@@ -10,13 +10,17 @@
 //! acknowledged before the next. Hence the same floating-point operations as `coop sim`.
 //!
 //! Real time: the launcher sends one start time; every agent runs a `PeriodicClock` on
-//! `CLOCK_MONOTONIC` from it, the emulator releases packets on a grid half a period ahead of the
-//! agents, the recorder drains every 10 ms.
+//! `CLOCK_MONOTONIC` from it, the emulator wakes on arrivals and release instants and lets each
+//! packet go in time for the agent step the simulator would deliver it at ([`release`]), the
+//! recorder drains every 10 ms. [`timing`] breaks a step and a packet's trip into stages.
 
 pub mod agent;
 pub mod control;
 pub mod launch;
 pub mod netem;
 pub mod record;
+pub mod release;
 pub mod status;
+pub mod timing;
+pub mod wait;
 pub mod wire;

@@ -4,107 +4,280 @@
 //! receiver's rx service.
 //!
 //! Lock-step: at tick k it offers the packets sent at step k-1, then releases those due at step k.
-//! Real time: it wakes on a grid half a period before each agent step (absolute sleeps on
-//! `CLOCK_MONOTONIC`), offers what was sent and releases what is due by that step.
+//!
+//! Real time: it sleeps until a packet arrives (every agent rings the emulator's wake-up after
+//! each send) or the earliest release instant of any packet in flight, whichever is first
+//! (`ppoll` on the wake-up's descriptor: nanosecond timeouts, see [`super::wait`]); then it
+//! offers what arrived to the links (at the sender's nominal send time) and publishes every
+//! packet whose release instant passed. The instant is the packet's due time moved into the
+//! window in which the agent step that `coop sim` would deliver it at reads it: from a quarter
+//! period after the step before to half a period before that step ([`super::release`] says
+//! why: releasing exactly at a due time that falls on a step would race that step's read and
+//! cost a period). Nothing spins: with nothing
+//! in flight it sleeps until the next ring (at most 100 ms, to look for the launcher's stop).
+//!
+//! Each packet carries its trip: the agent's publish time, the emulator's read and release
+//! times and the scheduled instant (ns, `CLOCK_MONOTONIC`); the reading agent adds its read
+//! time (see [`super::timing`]).
 
 use super::control::{Control, Mode};
+use super::release::ReleaseSchedule;
+use super::timing::{self, NetemStats};
 use super::wire::{Phase, WireWave, NETEM};
-use crate::rt::{Clock, MonotonicClock};
+use crate::rt::{MonotonicClock, RtRequest};
 use crate::sim;
-use crate::transport::{Receiver, Sender, TransportNode};
-use coop_network::Link;
+use crate::transport::{Receiver, Sender, TransportNode, Waiter};
+use coop_network::{Link, WavePacket};
 
-struct Netem {
-    links: Vec<[Link; 2]>,
-    /// tx[e][d], rx[e][d]: d = 0 is a -> b, d = 1 is b -> a (the simulator's link order).
-    tx: Vec<[Receiver<WireWave>; 2]>,
-    rx: Vec<[Sender<WireWave>; 2]>,
-    /// Agent publish → emulator read at its next grid point (ns).
-    hop_tx: crate::rt::LatencyStats,
-    realtime: bool,
+/// Longest sleep with nothing due: the stop tick also rings, this only bounds a lost ring.
+const IDLE_WAIT_NS: u64 = 100_000_000;
+
+/// Slots of a link's stamp ring: packets in flight beyond it lose their stamps (not the packet).
+const STAMP_SLOTS: usize = 4096;
+
+#[derive(Clone, Copy)]
+struct Stamp {
+    seq: u64,
+    sent_ns: u64,
+    in_ns: u64,
 }
 
-impl Netem {
-    /// Offers every waiting tx packet to its link, at send time `t_send(packet)`.
-    fn take(&mut self, t_send: impl Fn(&WireWave) -> f64) -> anyhow::Result<()> {
-        for (e, pair) in self.tx.iter().enumerate() {
-            for (d, rx) in pair.iter().enumerate() {
-                while let Some(mut w) = rx.try_receive()? {
-                    w.netem_in_ns = MonotonicClock::read();
-                    if self.realtime {
-                        self.hop_tx.record(w.netem_in_ns.saturating_sub(w.sent_ns));
-                    }
-                    self.links[e][d].send(&w.packet, t_send(&w));
+/// The emulator's timestamps of the packets in flight on one link, by sequence number (the
+/// `Link` holds only the packet). Fixed size, allocated once.
+struct Stamps {
+    slots: Vec<Stamp>,
+}
+
+impl Stamps {
+    fn new() -> Self {
+        Self {
+            slots: vec![
+                Stamp {
+                    seq: u64::MAX,
+                    sent_ns: 0,
+                    in_ns: 0
+                };
+                STAMP_SLOTS
+            ],
+        }
+    }
+
+    fn put(&mut self, seq: u64, sent_ns: u64, in_ns: u64) {
+        self.slots[seq as usize % STAMP_SLOTS] = Stamp {
+            seq,
+            sent_ns,
+            in_ns,
+        };
+    }
+
+    /// (sent, in) of `seq`, zeros when its slot was reused meanwhile.
+    fn get(&self, seq: u64) -> (u64, u64) {
+        let s = self.slots[seq as usize % STAMP_SLOTS];
+        if s.seq == seq {
+            (s.sent_ns, s.in_ns)
+        } else {
+            (0, 0)
+        }
+    }
+}
+
+/// One directed link and its two services: tx (sender → emulator), rx (emulator → receiver).
+pub struct DirectedLink {
+    pub link: Link,
+    tx: Receiver<WireWave>,
+    rx: Sender<WireWave>,
+    stamps: Stamps,
+}
+
+impl DirectedLink {
+    pub fn new(link: Link, tx: Receiver<WireWave>, rx: Sender<WireWave>) -> Self {
+        Self {
+            link,
+            tx,
+            rx,
+            stamps: Stamps::new(),
+        }
+    }
+}
+
+/// The emulator: its links and, in real time, its statistics.
+pub struct Emulator {
+    links: Vec<DirectedLink>,
+    pub stats: NetemStats,
+}
+
+fn publish(rx: &Sender<WireWave>, w: WireWave, error: &mut Option<anyhow::Error>) {
+    if let Err(e) = rx.send(w) {
+        error.get_or_insert(e.into());
+    }
+}
+
+impl Emulator {
+    /// Allocates the statistics once.
+    pub fn new(links: Vec<DirectedLink>) -> Self {
+        Self {
+            links,
+            stats: NetemStats::default(),
+        }
+    }
+
+    /// Lock-step tick k: offers the packets sent at step k-1 (at `(k-1) Ts`), then releases
+    /// those due by `k Ts`.
+    pub fn lockstep_tick(&mut self, k: u64, ts: f64) -> anyhow::Result<()> {
+        if k > 0 {
+            let t_prev = (k - 1) as f64 * ts;
+            for l in &mut self.links {
+                while let Some(w) = l.tx.try_receive()? {
+                    l.link.send(&w.packet, t_prev);
                 }
+            }
+        }
+        let t = k as f64 * ts;
+        let mut error = None;
+        for l in &mut self.links {
+            let rx = &l.rx;
+            l.link.deliver_due(t, |p| {
+                let now = MonotonicClock::read();
+                let mut w = WireWave::sent(*p, 0);
+                w.netem_in_ns = now;
+                w.netem_out_ns = now;
+                publish(rx, w, &mut error);
+            });
+        }
+        error.map_or(Ok(()), Err)
+    }
+
+    /// Real time: offers every waiting packet to its link at its nominal send time. RT-safe.
+    pub fn take(&mut self) -> anyhow::Result<()> {
+        for l in &mut self.links {
+            while let Some(w) = l.tx.try_receive()? {
+                let in_ns = MonotonicClock::read();
+                if w.sent_ns != 0 {
+                    self.stats
+                        .agent_to_netem
+                        .record(in_ns.saturating_sub(w.sent_ns));
+                }
+                l.stamps.put(w.packet.seq, w.sent_ns, in_ns);
+                l.link.send(&w.packet, w.packet.t_send_s);
             }
         }
         Ok(())
     }
 
-    /// Releases every packet due by `t_s`, in the simulator's order.
-    fn release(&mut self, t_s: f64) -> anyhow::Result<()> {
+    /// Real time: publishes every packet whose release instant is at or before `now_ns`;
+    /// returns the earliest release instant still pending. Per link in due order. RT-safe.
+    pub fn release_due(
+        &mut self,
+        schedule: &ReleaseSchedule,
+        now_ns: u64,
+    ) -> anyhow::Result<Option<u64>> {
+        let mut next: Option<u64> = None;
         let mut error = None;
-        for (e, links) in self.links.iter_mut().enumerate() {
-            for slot in 0..2 {
-                let d = 1 - slot;
-                let out = &self.rx[e][d];
-                links[d].deliver_due(t_s, |p| {
-                    let now = MonotonicClock::read();
+        let stats = &self.stats;
+        for l in &mut self.links {
+            let DirectedLink {
+                link, rx, stamps, ..
+            } = l;
+            while let Some((due_s, p)) = link.peek_next() {
+                let r = schedule.release(due_s, p.t_send_s);
+                if r.at_ns > now_ns {
+                    next = Some(next.map_or(r.at_ns, |n| n.min(r.at_ns)));
+                    break;
+                }
+                link.deliver_due(due_s, |p: &WavePacket| {
+                    let (sent_ns, in_ns) = stamps.get(p.seq);
+                    let out_ns = MonotonicClock::read();
+                    stats.release_error.record(out_ns.saturating_sub(r.at_ns));
+                    if in_ns != 0 {
+                        stats.hold.record(out_ns.saturating_sub(in_ns));
+                    }
                     let w = WireWave {
                         packet: *p,
-                        sent_ns: 0,
-                        netem_in_ns: now,
-                        netem_out_ns: now,
+                        sent_ns,
+                        netem_in_ns: in_ns,
+                        netem_out_ns: out_ns,
+                        due_ns: r.at_ns,
+                        due_k: r.k,
                     };
-                    if let Err(err) = out.send(w) {
-                        error.get_or_insert(err);
-                    }
+                    publish(rx, w, &mut error);
                 });
+                if let Some(e) = error.take() {
+                    return Err(e);
+                }
             }
         }
-        match error {
-            Some(e) => Err(e.into()),
-            None => Ok(()),
+        Ok(next)
+    }
+
+    /// Real time until `stop()` says so: take, release, sleep on `waiter` (this process's
+    /// wake-up, named `service` in errors) until a ring or the next release instant.
+    pub fn run_realtime(
+        &mut self,
+        schedule: &ReleaseSchedule,
+        waiter: &Waiter,
+        service: &str,
+        mut stop: impl FnMut() -> anyhow::Result<bool>,
+    ) -> anyhow::Result<()> {
+        loop {
+            self.take()?;
+            let now = MonotonicClock::read();
+            let next = self.release_due(schedule, now)?;
+            if stop()? {
+                return Ok(());
+            }
+            let deadline = next.unwrap_or(u64::MAX).min(now + IDLE_WAIT_NS);
+            super::wait::wait_until(waiter, deadline, service)?;
         }
     }
 }
 
-/// Runs the emulator until the launcher says stop; then writes the tx-hop latency to `stats`.
+/// Runs the emulator until the launcher says stop; then writes the tx-hop latency to `stats`
+/// (and, for `coop bench loop`, its timing report, see [`super::timing`]).
 pub fn run(ctl: Control, stats: Option<std::path::PathBuf>) -> anyhow::Result<()> {
     let mut net = None;
-    let result = run_inner(&ctl, &mut net);
-    if let (Some(path), Some(net)) = (stats, net.as_ref()) {
-        let s: &Netem = net;
-        let json = serde_json::to_string_pretty(&s.hop_tx.snapshot().summary())?;
-        std::fs::write(&path, json)?;
+    let mut lead_ns = 0;
+    let result = run_inner(&ctl, &mut net, &mut lead_ns);
+    if let Some(net) = net.as_ref() {
+        let s: &Emulator = net;
+        if let Some(path) = stats {
+            let json = serde_json::to_string_pretty(&s.stats.agent_to_netem.snapshot().summary())?;
+            std::fs::write(&path, json)?;
+        }
+        if let (Some(dir), Mode::RealTime) = (timing::timing_dir(), ctl.mode) {
+            timing::write_report(&dir, timing::NETEM_FILE, &s.stats.report(lead_ns))?;
+        }
     }
     result
 }
 
-fn run_inner(ctl: &Control, slot: &mut Option<Netem>) -> anyhow::Result<()> {
+fn run_inner(ctl: &Control, slot: &mut Option<Emulator>, lead: &mut u64) -> anyhow::Result<()> {
     let sc = &ctl.scenario;
     let node = TransportNode::named(NETEM).create()?;
     let svc = &ctl.services;
-    let mut tx = Vec::new();
-    let mut rx = Vec::new();
-    for e in &sc.edges {
-        let (a, b) = (&sc.agents[e.a].name, &sc.agents[e.b].name);
-        tx.push([
+    let mut links = Vec::new();
+    // Link pairs in the simulator's order: [a -> b, b -> a].
+    for (e, pair) in sim::links(sc)
+        .map_err(anyhow::Error::new)?
+        .into_iter()
+        .enumerate()
+    {
+        let (a, b) = (
+            &sc.agents[sc.edges[e].a].name,
+            &sc.agents[sc.edges[e].b].name,
+        );
+        let [ab, ba] = pair;
+        links.push(DirectedLink::new(
+            ab,
             svc.link_tx_receiver(&node, a, b)?,
-            svc.link_tx_receiver(&node, b, a)?,
-        ]);
-        rx.push([
             svc.link_rx_sender(&node, a, b)?,
+        ));
+        links.push(DirectedLink::new(
+            ba,
+            svc.link_tx_receiver(&node, b, a)?,
             svc.link_rx_sender(&node, b, a)?,
-        ]);
+        ));
     }
-    let net = slot.insert(Netem {
-        links: sim::links(sc).map_err(anyhow::Error::new)?,
-        tx,
-        rx,
-        hop_tx: crate::rt::LatencyStats::new(0),
-        realtime: ctl.mode == Mode::RealTime,
-    });
+    let net = slot.insert(Emulator::new(links));
     let ts = sc.period_s;
     let port = ctl.port(&node, NETEM, sc.agents.len() as u32)?;
     port.ack(Phase::Ready, 0)?;
@@ -112,11 +285,7 @@ fn run_inner(ctl: &Control, slot: &mut Option<Netem>) -> anyhow::Result<()> {
         Mode::LockStep => loop {
             match port.next_tick()? {
                 (Phase::Netem, k) => {
-                    if k > 0 {
-                        let t_prev = (k - 1) as f64 * ts;
-                        net.take(|_| t_prev)?;
-                    }
-                    net.release(k as f64 * ts)?;
+                    net.lockstep_tick(k, ts)?;
                     port.ack(Phase::Netem, k)?;
                 }
                 (Phase::Stop, _) => return Ok(()),
@@ -131,25 +300,18 @@ fn run_inner(ctl: &Control, slot: &mut Option<Netem>) -> anyhow::Result<()> {
                     _ => {}
                 }
             };
-            let period_ns = (ts * 1e9).round() as u64;
-            let half = period_ns / 2;
-            // Release grid: half a period before each agent step, on an absolute clock sleep
-            // (an event wait with a timeout woke up to ~0.5 ms late here, which pushed releases
-            // past the agent's read and added a period of delay). At grid point
-            // start + kT - T/2 it releases what is due by the agent's step k at start + kT.
-            let mut k: u64 = 0;
-            loop {
-                let grid = (start + k * period_ns).saturating_sub(half);
-                MonotonicClock.sleep_until(grid);
-                net.take(|w| w.packet.t_send_s)?;
-                net.release(k as f64 * ts)?;
-                // Skip grid points that passed while this one ran late.
-                let now = MonotonicClock.now();
-                k = ((now + half).saturating_sub(start) / period_ns + 1).max(k + 1);
-                if let Some((Phase::Stop, _)) = port.try_tick()? {
-                    return Ok(());
-                }
-            }
+            // SCHED_OTHER threads sleep with 50 µs of timer slack by default: the release
+            // instants want the hrtimer's precision.
+            let _rt = crate::rt::apply(&RtRequest {
+                timer_slack_ns: Some(1),
+                ..RtRequest::default()
+            });
+            let schedule = ReleaseSchedule::for_agents(start, ts);
+            *lead = schedule.lead_ns();
+            let service = ctl.services.names.wake(NETEM)?;
+            net.run_realtime(&schedule, &port.waiter, &service, || {
+                Ok(matches!(port.try_tick()?, Some((Phase::Stop, _))))
+            })
         }
     }
 }

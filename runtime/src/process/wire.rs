@@ -31,6 +31,29 @@ pub struct WireWave {
     pub netem_in_ns: u64,
     /// When the emulator published it on the rx service (ns).
     pub netem_out_ns: u64,
+    /// The release instant the emulator scheduled for it (`CLOCK_MONOTONIC`, ns); 0 before
+    /// the emulator. `netem_out_ns - due_ns` is the release error.
+    pub due_ns: u64,
+    /// The agent step meant to read it (real time), [`NO_STEP`] when none is (lock-step, or
+    /// an emulator that releases at the exact due time).
+    pub due_k: u64,
+}
+
+/// [`WireWave::due_k`] of a packet no particular agent step is meant to read.
+pub const NO_STEP: u64 = u64::MAX;
+
+impl WireWave {
+    /// A packet as an agent publishes it at `sent_ns`: no emulator stamps yet.
+    pub fn sent(packet: WavePacket, sent_ns: u64) -> Self {
+        Self {
+            packet,
+            sent_ns,
+            netem_in_ns: 0,
+            netem_out_ns: 0,
+            due_ns: 0,
+            due_k: NO_STEP,
+        }
+    }
 }
 
 // SAFETY: WavePacket is #[repr(C)] plain data (integers, f64 arrays), no pointers; the wrapper
@@ -129,7 +152,7 @@ pub struct TimingOut {
     /// Final sample only: compute time p50, p99, max.
     pub compute_q_ns: [u64; 3],
     /// Final sample only: emulator release → read by this agent (ns), p50, p99, max. Includes
-    /// the wait for this agent's next cycle (the emulator releases half a period early).
+    /// the wait for this agent's next cycle (see `process::release` for when a packet leaves).
     pub hop_rx_q_ns: [u64; 3],
 }
 
