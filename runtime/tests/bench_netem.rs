@@ -82,7 +82,10 @@ fn netem_bench_counts_every_packet_and_compares_two_hops() {
     assert!(two.ratio_p50 > 0.0 && two.ratio_p50.is_finite());
     let l = &r.load;
     // 200 grid points of 4 links; a late sender skips grid points, it never sends twice.
-    assert!(l.sent > 0 && l.sent <= 4 * 200 && l.sent % 4 == 0, "{l:?}");
+    assert!(
+        l.sent > 0 && l.sent <= 4 * 200 && l.sent.is_multiple_of(4),
+        "{l:?}"
+    );
     assert_eq!(l.received, l.sent, "the lossless links lost packets");
     for s in [&l.release_error, &l.sender_to_netem, &l.netem_to_receiver] {
         assert_eq!(s.count, l.received);
