@@ -6,7 +6,8 @@
 //!    process publishes a wave packet the way an agent does (tx service, ringing the emulator),
 //!    a `coop bench netem-peer` process runs the emulator of `coop netem` ([`Emulator`]) with
 //!    one zero-delay link and releases at the exact due time (already passed: at once) onto an
-//!    rx service that rings this process. Same CPUs, same scheduling, one probe in flight.
+//!    rx service that rings this process. Same CPUs, same scheduling, one probe in flight, in
+//!    ABBA rounds (raw, coop, coop, raw) against drifts of the machine's load.
 //! 2. Release error under load: `--links` directed links, each sent one packet per period at
 //!    `--rate` by a sender thread here (all links at each grid point, like agents, every send
 //!    ringing the emulator), with delays `--delay-ms + i/N` of a period so that the release
@@ -96,7 +97,9 @@ pub struct NetemPeerArgs {
 /// The two-hop comparison; part of the JSON schema.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TwoHop {
+    /// Per path, over the two rounds.
     pub round_trips: u64,
+    /// Per round.
     pub warmup: u64,
     /// Raw iceoryx2 round trip: two hops through an echoing process.
     pub iceoryx2_raw: LatencySummary,
@@ -245,7 +248,14 @@ pub fn peer(args: &NetemPeerArgs) -> Result<(), BenchError> {
     let waiter: Waiter = node.wakeup(&n.wake_netem).waiter()?;
     let mut emulator = Emulator::new(links);
     println!("READY");
-    let schedule = ReleaseSchedule::exact(args.epoch_ns);
+    // The zero-delay link is read at once; load links only (the load peer) hold every packet
+    // for at least `--delay-ms`: their arrivals are read within half of that.
+    let read_within_s = if args.links == 0 {
+        0.0
+    } else {
+        args.delay_ms * 1e-3 / 2.0
+    };
+    let schedule = ReleaseSchedule::exact(args.epoch_ns, read_within_s);
     let result = emulator.run_realtime(&schedule, &waiter, &n.wake_netem, || {
         Ok(stop.try_receive()?.is_some())
     });
@@ -351,9 +361,11 @@ struct CoopRoundTrips {
     from_netem: LatencySnapshot,
 }
 
-/// Round trips through the emulator's zero-delay link, one probe in flight.
+/// `count` round trips (after the warm-up) through the emulator's zero-delay link, one probe
+/// in flight.
 fn coop_round_trips(
     args: &NetemArgs,
+    count: u64,
     node: &TransportNode,
     n: &Names,
     epoch_ns: u64,
@@ -362,7 +374,7 @@ fn coop_round_trips(
     let rx: Receiver<WireWave> = wave(node, &n.ping_rx).receiver()?;
     let waiter = node.wakeup(&n.wake_driver).waiter()?;
     let [rtt, to_netem, in_netem, from_netem] = [(); 4].map(|_| LatencyStats::new(0));
-    for i in 0..args.warmup + args.round_trips {
+    for i in 0..args.warmup + count {
         let t0 = MonotonicClock::read();
         tx.send(WireWave::sent(
             wave_packet(PING_EDGE, i, seconds_since(epoch_ns, t0)),
@@ -519,6 +531,59 @@ fn load(args: &NetemArgs, n: &Names, epoch_ns: u64) -> Result<LoadMeasured, Benc
     })
 }
 
+/// Which path a round of the two-hop comparison measures.
+#[derive(Clone, Copy)]
+enum Path {
+    Raw,
+    Coop,
+}
+
+/// The two-hop comparison in ABBA rounds (raw, coop, coop, raw; half the round trips each, a
+/// fresh peer per round) so that a drift of the machine's load hits both paths alike.
+fn two_hops(args: &NetemArgs, epoch_ns: u64) -> Result<TwoHop, BenchError> {
+    let half = args.round_trips.div_ceil(2);
+    let mut raw = LatencySnapshot::empty(0);
+    let mut coop = [(); 4].map(|_| LatencySnapshot::empty(0));
+    for path in [Path::Raw, Path::Coop, Path::Coop, Path::Raw] {
+        match path {
+            Path::Raw => raw.merge(&super::ipc::raw_iceoryx2_round_trips(
+                half,
+                args.warmup,
+                args.cpu,
+                args.peer_cpu,
+                args.priority,
+            )?),
+            Path::Coop => {
+                let run = RunId::fresh();
+                let n = names(&run, 0)?;
+                let node = TransportNode::named("bench-driver").create()?;
+                let peer = Peer::spawn(args, &node, &run, &n, 0, epoch_ns)?;
+                let measured = coop_round_trips(args, half, &node, &n, epoch_ns);
+                peer.finish()?;
+                let m = measured?;
+                for (total, part) in
+                    coop.iter_mut()
+                        .zip([m.rtt, m.to_netem, m.in_netem, m.from_netem])
+                {
+                    total.merge(&part);
+                }
+            }
+        }
+    }
+    let (r, c) = (raw.summary(), coop[0].summary());
+    Ok(TwoHop {
+        round_trips: 2 * half,
+        warmup: args.warmup,
+        iceoryx2_raw: r,
+        coop: c,
+        coop_to_netem: coop[1].summary(),
+        coop_in_netem: coop[2].summary(),
+        coop_from_netem: coop[3].summary(),
+        ratio_p50: c.p50_ns as f64 / r.p50_ns.max(1) as f64,
+        ratio_p99: c.p99_ns as f64 / r.p99_ns.max(1) as f64,
+    })
+}
+
 fn check(args: &NetemArgs) -> Result<(), BenchError> {
     let bad = |arg: &'static str, reason: String| Err(BenchError::Argument { arg, reason });
     if args.links == 0 || args.links > 4096 {
@@ -554,32 +619,7 @@ pub fn run(args: &NetemArgs) -> Result<NetemReport, BenchError> {
     let epoch_ns = MonotonicClock::read();
 
     let two_hop = if args.round_trips > 0 {
-        let raw = super::ipc::raw_iceoryx2_round_trips(
-            args.round_trips,
-            args.warmup,
-            args.cpu,
-            args.peer_cpu,
-            args.priority,
-        )?;
-        let run = RunId::fresh();
-        let n = names(&run, 0)?;
-        let node = TransportNode::named("bench-driver").create()?;
-        let peer = Peer::spawn(args, &node, &run, &n, 0, epoch_ns)?;
-        let coop = coop_round_trips(args, &node, &n, epoch_ns);
-        peer.finish()?;
-        let coop = coop?;
-        let (r, c) = (raw.summary(), coop.rtt.summary());
-        Some(TwoHop {
-            round_trips: args.round_trips,
-            warmup: args.warmup,
-            iceoryx2_raw: r,
-            coop: c,
-            coop_to_netem: coop.to_netem.summary(),
-            coop_in_netem: coop.in_netem.summary(),
-            coop_from_netem: coop.from_netem.summary(),
-            ratio_p50: c.p50_ns as f64 / r.p50_ns.max(1) as f64,
-            ratio_p99: c.p99_ns as f64 / r.p99_ns.max(1) as f64,
-        })
+        Some(two_hops(args, epoch_ns)?)
     } else {
         None
     };
@@ -628,7 +668,7 @@ fn print_report(r: &NetemReport) {
     };
     if let Some(t) = &r.two_hop {
         println!(
-            "coop bench netem: two hops, {} round trips after {} warm-up, {sched}, driver CPU {}, peer CPU {}",
+            "coop bench netem: two hops, {} round trips per path in ABBA rounds (each after {} warm-up), {sched}, driver CPU {}, peer CPU {}",
             t.round_trips, t.warmup, r.cpu, r.peer_cpu
         );
         table::print_latency_table(
@@ -667,8 +707,10 @@ fn print_report(r: &NetemReport) {
         None,
     );
     println!(
-        "\nrelease error p99 {:.1} us (goal < 100 us)",
-        l.release_error.p99_ns as f64 / 1000.0
+        "\nrelease error p99 {:.1} us (goal < 100 us); against the sender's timer wake-up in the same run: p50 {:.2}, p99 {:.2}",
+        l.release_error.p99_ns as f64 / 1000.0,
+        l.release_error.p50_ns as f64 / l.sender_wake.p50_ns.max(1) as f64,
+        l.release_error.p99_ns as f64 / l.sender_wake.p99_ns.max(1) as f64
     );
     table::print_context(&r.machine, &r.rt_driver);
 }

@@ -10,7 +10,7 @@
 use super::control::{Control, Mode};
 use super::timing::{self, AgentStages};
 use super::wire::{agent_process, AgentOut, EndOut, Phase, TimingOut, WireWave};
-use crate::rt::{CatchUp, Clock, LatencyStats, MonotonicClock, PeriodicClock, RtRequest};
+use crate::rt::{CatchUp, Clock, MonotonicClock, PeriodicClock, RtRequest};
 use crate::sim::agent::{MAX_N, V2};
 use crate::sim::{build, node::Node};
 use crate::transport::{Receiver, Sender, TransportNode};
@@ -35,7 +35,6 @@ pub struct AgentProcess {
     realtime: bool,
     timing: TimingOut,
     error: Option<anyhow::Error>,
-    hop_rx: LatencyStats,
     /// Real time: where each step and each read packet's trip went (ns).
     stages: AgentStages,
     /// The step the plant is at (it advanced through every step before it).
@@ -89,7 +88,6 @@ impl AgentProcess {
             realtime: ctl.mode == Mode::RealTime,
             timing: TimingOut::default(),
             error: None,
-            hop_rx: LatencyStats::new(0),
             stages: AgentStages::new((sc.period_s * 1e9).round() as u64),
             next_k: 0,
         })
@@ -124,9 +122,7 @@ impl AgentProcess {
                 self.node.receive(edge, &w.packet);
                 self.last_rx_ns[j] = now_ns;
                 if self.realtime {
-                    let read_ns = MonotonicClock::read();
-                    self.hop_rx.record(read_ns.saturating_sub(w.netem_out_ns));
-                    self.stages.record_packet(&w, read_ns, k);
+                    self.stages.record_packet(&w, MonotonicClock::read(), k);
                 }
             }
         }
@@ -302,7 +298,7 @@ pub fn run(
                         w.max_ns,
                     ];
                     me.timing.compute_q_ns = [c.p50_ns, c.p99_ns, c.max_ns];
-                    let h = me.hop_rx.snapshot().summary();
+                    let h = me.stages.netem_to_agent.snapshot().summary();
                     me.timing.hop_rx_q_ns = [h.p50_ns, h.p99_ns, h.max_ns];
                 }
                 me.step(k, tick.woke)?;

@@ -7,9 +7,11 @@
 //!
 //! Real time: it sleeps until a packet arrives (every agent rings the emulator's wake-up after
 //! each send) or the earliest release instant of any packet in flight, whichever is first
-//! (`ppoll` on the wake-up's descriptor: nanosecond timeouts, see [`super::wait`]); then it
-//! offers what arrived to the links (at the sender's nominal send time) and publishes every
-//! packet whose release instant passed. The instant is the packet's due time moved into the
+//! (`ppoll` on the wake-up's descriptor: nanosecond timeouts, see [`super::wait`]). It offers
+//! what arrived to the links (at the sender's nominal send time) by the time the first packet
+//! since the last read could be due (for agents: a quarter period after the step it was sent
+//! in, so one read of every tx service serves the whole burst of a step's sends instead of
+//! one per ring), and publishes every packet whose release instant passed. The instant is the packet's due time moved into the
 //! window in which the agent step that `coop sim` would deliver it at reads it: from a quarter
 //! period after the step before to half a period before that step ([`super::release`] says
 //! why: releasing exactly at a due time that falls on a step would race that step's read and
@@ -24,13 +26,21 @@ use super::control::{Control, Mode};
 use super::release::ReleaseSchedule;
 use super::timing::{self, NetemStats};
 use super::wire::{Phase, WireWave, NETEM};
-use crate::rt::{MonotonicClock, RtRequest};
+use crate::rt::{Clock, MonotonicClock, RtRequest};
 use crate::sim;
 use crate::transport::{Receiver, Sender, TransportNode, Waiter};
 use coop_network::{Link, WavePacket};
 
 /// Longest sleep with nothing due: the stop tick also rings, this only bounds a lost ring.
 const IDLE_WAIT_NS: u64 = 100_000_000;
+
+/// Shortest sleep between two release passes (ns). A wake-up costs ~30 µs of CPU in this VM
+/// (timer programming and the switch, measured with `perf` on `coop bench netem`); with 100
+/// links at 1 kHz whose due times are 10 µs apart, waking for each saturated the emulator's
+/// CPU and, under SCHED_FIFO, RT throttling stopped it for 50 ms at a time (release error p99
+/// 30 ms). Releases due within this of each other go out in one pass, each at most this late:
+/// about one wake-up latency, which they would mostly have been anyway.
+const MIN_SLEEP_NS: u64 = 20_000;
 
 /// Slots of a link's stamp ring: packets in flight beyond it lose their stamps (not the packet).
 const STAMP_SLOTS: usize = 4096;
@@ -98,13 +108,29 @@ impl DirectedLink {
             stamps: Stamps::new(),
         }
     }
+
+    /// The release of the first packet in flight (`at_ns` = [`NOTHING`] when there is none).
+    fn next_release(&self, schedule: &ReleaseSchedule) -> super::release::Release {
+        match self.link.peek_next() {
+            Some((due_s, p)) => schedule.release(due_s, p.t_send_s),
+            None => super::release::Release {
+                at_ns: NOTHING,
+                k: super::wire::NO_STEP,
+            },
+        }
+    }
 }
 
 /// The emulator: its links and, in real time, its statistics.
 pub struct Emulator {
     links: Vec<DirectedLink>,
+    /// Real time: release instant of each link's first packet ([`NOTHING`]: none in flight).
+    next_at: Vec<u64>,
     pub stats: NetemStats,
 }
+
+/// [`Emulator::next_at`] of a link with nothing in flight.
+const NOTHING: u64 = u64::MAX;
 
 fn publish(rx: &Sender<WireWave>, w: WireWave, error: &mut Option<anyhow::Error>) {
     if let Err(e) = rx.send(w) {
@@ -116,6 +142,7 @@ impl Emulator {
     /// Allocates the statistics once.
     pub fn new(links: Vec<DirectedLink>) -> Self {
         Self {
+            next_at: vec![NOTHING; links.len()],
             links,
             stats: NetemStats::default(),
         }
@@ -147,9 +174,11 @@ impl Emulator {
         error.map_or(Ok(()), Err)
     }
 
-    /// Real time: offers every waiting packet to its link at its nominal send time. RT-safe.
-    pub fn take(&mut self) -> anyhow::Result<()> {
-        for l in &mut self.links {
+    /// Real time: offers every waiting packet to its link at its nominal send time and
+    /// refreshes the release instant of the links that got one. RT-safe.
+    pub fn take(&mut self, schedule: &ReleaseSchedule) -> anyhow::Result<()> {
+        for (l, next) in self.links.iter_mut().zip(self.next_at.iter_mut()) {
+            let mut got = false;
             while let Some(w) = l.tx.try_receive()? {
                 let in_ns = MonotonicClock::read();
                 if w.sent_ns != 0 {
@@ -159,29 +188,35 @@ impl Emulator {
                 }
                 l.stamps.put(w.packet.seq, w.sent_ns, in_ns);
                 l.link.send(&w.packet, w.packet.t_send_s);
+                got = true;
+            }
+            if got {
+                *next = l.next_release(schedule).at_ns;
             }
         }
         Ok(())
     }
 
     /// Real time: publishes every packet whose release instant is at or before `now_ns`;
-    /// returns the earliest release instant still pending. Per link in due order. RT-safe.
+    /// returns the earliest release instant still pending. Per link in due order; a link is
+    /// looked at only when its cached instant passed. RT-safe.
     pub fn release_due(
         &mut self,
         schedule: &ReleaseSchedule,
         now_ns: u64,
     ) -> anyhow::Result<Option<u64>> {
-        let mut next: Option<u64> = None;
         let mut error = None;
         let stats = &self.stats;
-        for l in &mut self.links {
+        for (l, next) in self.links.iter_mut().zip(self.next_at.iter_mut()) {
+            if *next > now_ns {
+                continue;
+            }
             let DirectedLink {
                 link, rx, stamps, ..
             } = l;
             while let Some((due_s, p)) = link.peek_next() {
                 let r = schedule.release(due_s, p.t_send_s);
                 if r.at_ns > now_ns {
-                    next = Some(next.map_or(r.at_ns, |n| n.min(r.at_ns)));
                     break;
                 }
                 link.deliver_due(due_s, |p: &WavePacket| {
@@ -205,12 +240,16 @@ impl Emulator {
                     return Err(e);
                 }
             }
+            *next = l.next_release(schedule).at_ns;
         }
-        Ok(next)
+        let earliest = self.next_at.iter().copied().min().unwrap_or(NOTHING);
+        Ok((earliest != NOTHING).then_some(earliest))
     }
 
-    /// Real time until `stop()` says so: take, release, sleep on `waiter` (this process's
-    /// wake-up, named `service` in errors) until a ring or the next release instant.
+    /// Real time until `stop()` says so: read the tx services when the first packet since
+    /// the last read may be due ([`ReleaseSchedule::read_by`] its ring), release, sleep on
+    /// `waiter` (this process's wake-up, named `service` in errors) until a ring, that read or
+    /// the next release instant. `stop` is asked after every ring.
     pub fn run_realtime(
         &mut self,
         schedule: &ReleaseSchedule,
@@ -218,15 +257,39 @@ impl Emulator {
         service: &str,
         mut stop: impl FnMut() -> anyhow::Result<bool>,
     ) -> anyhow::Result<()> {
+        // Senders publish, then ring: a ring means packets to read, by `read_at`.
+        let mut read_at = Some(0);
+        let mut rung = true;
         loop {
-            self.take()?;
             let now = MonotonicClock::read();
-            let next = self.release_due(schedule, now)?;
-            if stop()? {
+            if read_at.is_some_and(|t| t <= now) {
+                self.take(schedule)?;
+                read_at = None;
+            }
+            let next = self.release_due(schedule, MonotonicClock::read())?;
+            if rung && stop()? {
                 return Ok(());
             }
-            let deadline = next.unwrap_or(u64::MAX).min(now + IDLE_WAIT_NS);
-            super::wait::wait_until(waiter, deadline, service)?;
+            let deadline = next
+                .map(|n| n.max(MonotonicClock::read() + MIN_SLEEP_NS))
+                .unwrap_or(NOTHING)
+                .min(read_at.unwrap_or(NOTHING))
+                .min(now + IDLE_WAIT_NS);
+            let rings = if read_at.is_some() {
+                // A read is already due by `deadline` at the latest: later rings change nothing
+                // before it, so sleep without waking for each of them (a sleep costs ~5 µs of
+                // CPU in this VM, and a burst of sends rings once per packet).
+                MonotonicClock.sleep_until(deadline);
+                waiter.try_wait()?
+            } else {
+                super::wait::wait_until(waiter, deadline, service)?
+            };
+            let woke = MonotonicClock::read();
+            if rings > 0 && read_at.is_none() {
+                read_at = Some(schedule.read_by(woke));
+            }
+            // The idle bound also looks for a stop whose ring was lost.
+            rung = rings > 0 || woke >= now + IDLE_WAIT_NS;
         }
     }
 }
@@ -309,8 +372,15 @@ fn run_inner(ctl: &Control, slot: &mut Option<Emulator>, lead: &mut u64) -> anyh
             let schedule = ReleaseSchedule::for_agents(start, ts);
             *lead = schedule.lead_ns();
             let service = ctl.services.names.wake(NETEM)?;
+            // Every waiting tick is read: a resent Start (for a restarted process) must not
+            // hide a Stop behind it until the next wake-up.
             net.run_realtime(&schedule, &port.waiter, &service, || {
-                Ok(matches!(port.try_tick()?, Some((Phase::Stop, _))))
+                while let Some((phase, _)) = port.try_tick()? {
+                    if phase == Phase::Stop {
+                        return Ok(true);
+                    }
+                }
+                Ok(false)
             })
         }
     }
