@@ -248,14 +248,7 @@ pub fn peer(args: &NetemPeerArgs) -> Result<(), BenchError> {
     let waiter: Waiter = node.wakeup(&n.wake_netem).waiter()?;
     let mut emulator = Emulator::new(links);
     println!("READY");
-    // The zero-delay link is read at once; load links only (the load peer) hold every packet
-    // for at least `--delay-ms`: their arrivals are read within half of that.
-    let read_within_s = if args.links == 0 {
-        0.0
-    } else {
-        args.delay_ms * 1e-3 / 2.0
-    };
-    let schedule = ReleaseSchedule::exact(args.epoch_ns, read_within_s);
+    let schedule = ReleaseSchedule::exact(args.epoch_ns);
     let result = emulator.run_realtime(&schedule, &waiter, &n.wake_netem, || {
         Ok(stop.try_receive()?.is_some())
     });

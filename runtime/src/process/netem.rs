@@ -7,11 +7,9 @@
 //!
 //! Real time: it sleeps until a packet arrives (every agent rings the emulator's wake-up after
 //! each send) or the earliest release instant of any packet in flight, whichever is first
-//! (`ppoll` on the wake-up's descriptor: nanosecond timeouts, see [`super::wait`]). It offers
-//! what arrived to the links (at the sender's nominal send time) by the time the first packet
-//! since the last read could be due (for agents: a quarter period after the step it was sent
-//! in, so one read of every tx service serves the whole burst of a step's sends instead of
-//! one per ring), and publishes every packet whose release instant passed. The instant is the packet's due time moved into the
+//! (`ppoll` on the wake-up's descriptor: nanosecond timeouts, see [`super::wait`]); after a
+//! ring it offers what arrived to the links (at the sender's nominal send time), and it
+//! publishes every packet whose release instant passed. The instant is the packet's due time moved into the
 //! window in which the agent step that `coop sim` would deliver it at reads it: from a quarter
 //! period after the step before to half a period before that step ([`super::release`] says
 //! why: releasing exactly at a due time that falls on a step would race that step's read and
@@ -26,7 +24,7 @@ use super::control::{Control, Mode};
 use super::release::ReleaseSchedule;
 use super::timing::{self, NetemStats};
 use super::wire::{Phase, WireWave, NETEM};
-use crate::rt::{Clock, MonotonicClock, RtRequest};
+use crate::rt::{MonotonicClock, RtRequest};
 use crate::sim;
 use crate::transport::{Receiver, Sender, TransportNode, Waiter};
 use coop_network::{Link, WavePacket};
@@ -246,10 +244,10 @@ impl Emulator {
         Ok((earliest != NOTHING).then_some(earliest))
     }
 
-    /// Real time until `stop()` says so: read the tx services when the first packet since
-    /// the last read may be due ([`ReleaseSchedule::read_by`] its ring), release, sleep on
-    /// `waiter` (this process's wake-up, named `service` in errors) until a ring, that read or
-    /// the next release instant. `stop` is asked after every ring.
+    /// Real time until `stop()` says so: after a ring, read the tx services (and ask `stop`);
+    /// release what is due; sleep on `waiter` (this process's wake-up, named `service` in
+    /// errors) until a ring or the next release instant, at least [`MIN_SLEEP_NS`] when
+    /// packets are in flight.
     pub fn run_realtime(
         &mut self,
         schedule: &ReleaseSchedule,
@@ -257,39 +255,25 @@ impl Emulator {
         service: &str,
         mut stop: impl FnMut() -> anyhow::Result<bool>,
     ) -> anyhow::Result<()> {
-        // Senders publish, then ring: a ring means packets to read, by `read_at`.
-        let mut read_at = Some(0);
+        // Senders publish, then ring: a ring collected means packets to read; a wake-up on a
+        // release instant alone skips reading every tx service.
         let mut rung = true;
         loop {
-            let now = MonotonicClock::read();
-            if read_at.is_some_and(|t| t <= now) {
+            if rung {
                 self.take(schedule)?;
-                read_at = None;
             }
-            let next = self.release_due(schedule, MonotonicClock::read())?;
+            let now = MonotonicClock::read();
+            let next = self.release_due(schedule, now)?;
             if rung && stop()? {
                 return Ok(());
             }
             let deadline = next
                 .map(|n| n.max(MonotonicClock::read() + MIN_SLEEP_NS))
                 .unwrap_or(NOTHING)
-                .min(read_at.unwrap_or(NOTHING))
                 .min(now + IDLE_WAIT_NS);
-            let rings = if read_at.is_some() {
-                // A read is already due by `deadline` at the latest: later rings change nothing
-                // before it, so sleep without waking for each of them (a sleep costs ~5 µs of
-                // CPU in this VM, and a burst of sends rings once per packet).
-                MonotonicClock.sleep_until(deadline);
-                waiter.try_wait()?
-            } else {
-                super::wait::wait_until(waiter, deadline, service)?
-            };
-            let woke = MonotonicClock::read();
-            if rings > 0 && read_at.is_none() {
-                read_at = Some(schedule.read_by(woke));
-            }
+            let rings = super::wait::wait_until(waiter, deadline, service)?;
             // The idle bound also looks for a stop whose ring was lost.
-            rung = rings > 0 || woke >= now + IDLE_WAIT_NS;
+            rung = rings > 0 || MonotonicClock::read() >= now + IDLE_WAIT_NS;
         }
     }
 }

@@ -47,8 +47,6 @@ pub struct ReleaseSchedule {
     lead_ns: u64,
     /// Release at the earliest this long after the step before it (ns).
     hold_ns: u64,
-    /// Exact schedule: arrivals may be read this long after they arrived (ns).
-    read_within_ns: u64,
 }
 
 /// One packet's release: when, and which agent step is meant to read it.
@@ -66,17 +64,14 @@ fn seconds_to_ns(s: f64) -> u64 {
 }
 
 impl ReleaseSchedule {
-    /// Release at the due time itself. `read_within_s`: how long an arrival may wait before
-    /// it is offered to its link without making its release late, i.e. the smallest delay of
-    /// any link (0: read at once).
-    pub fn exact(start_ns: u64, read_within_s: f64) -> Self {
+    /// Release at the due time itself.
+    pub fn exact(start_ns: u64) -> Self {
         Self {
             start_ns,
             period_s: 0.0,
             period_ns: 0,
             lead_ns: 0,
             hold_ns: 0,
-            read_within_ns: seconds_to_ns(read_within_s),
         }
     }
 
@@ -90,29 +85,12 @@ impl ReleaseSchedule {
             period_ns,
             lead_ns: period_ns / 2,
             hold_ns: period_ns / 4,
-            read_within_ns: 0,
         }
     }
 
     /// How early before its reading step a packet due at that step leaves (ns).
     pub fn lead_ns(&self) -> u64 {
         self.lead_ns
-    }
-
-    /// The latest instant (ns) a packet that arrived at `arrival_ns` may be read without
-    /// delaying its release: an emulator reads its tx services then, not at every ring (one
-    /// read of every service per burst of sends instead of one per packet).
-    ///
-    /// For agents: a packet sent at step k is released at `k Ts + Ts/4` at the earliest, and it
-    /// arrived after `k Ts`; so reading at the quarter after the step the arrival falls in is
-    /// in time (an arrival later than that quarter is read at once).
-    pub fn read_by(&self, arrival_ns: u64) -> u64 {
-        if self.period_ns == 0 {
-            return arrival_ns.saturating_add(self.read_within_ns);
-        }
-        let since = arrival_ns.saturating_sub(self.start_ns);
-        let step = since / self.period_ns * self.period_ns;
-        self.start_ns + step + self.hold_ns
     }
 
     /// The release of a packet sent at `t_send_s` and due at `due_s` (both s since the start).
@@ -229,26 +207,8 @@ mod tests {
     }
 
     #[test]
-    fn arrivals_are_read_before_any_of_them_can_be_due() {
-        let s = ReleaseSchedule::for_agents(START, T);
-        // Sent at step 7 and arrived 40 µs later: read at the quarter after step 7, which is
-        // the earliest release of anything sent at step 7 (zero delay).
-        let arrival = ns(7.0 * T) + 40_000;
-        assert_eq!(s.read_by(arrival), ns(7.0 * T) + 250_000);
-        assert_eq!(s.read_by(arrival), s.release(7.0 * T, 7.0 * T).at_ns);
-        // Arrived after that quarter (a late sender): at once.
-        assert!(s.read_by(ns(7.0 * T) + 300_000) < ns(7.0 * T) + 300_000);
-        let e = ReleaseSchedule::exact(START, 0.002);
-        assert_eq!(e.read_by(START + 10), START + 2_000_010);
-        assert_eq!(
-            ReleaseSchedule::exact(START, 0.0).read_by(START + 10),
-            START + 10
-        );
-    }
-
-    #[test]
     fn exact_schedule_is_the_due_time() {
-        let s = ReleaseSchedule::exact(START, 0.0);
+        let s = ReleaseSchedule::exact(START);
         let r = s.release(1.234_567_891, 1.0);
         assert_eq!(
             r,
