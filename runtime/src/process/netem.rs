@@ -7,14 +7,15 @@
 //!
 //! Real time: it sleeps until a packet arrives (every agent rings the emulator's wake-up after
 //! each send) or the earliest release instant of any packet in flight, whichever is first
-//! (`ppoll` on the wake-up's descriptor: nanosecond timeouts, see [`super::wait`]); after a
-//! ring it offers what arrived to the links (at the sender's nominal send time), and it
-//! publishes every packet whose release instant passed. The instant is the packet's due time moved into the
-//! window in which the agent step that `coop sim` would deliver it at reads it: from a quarter
-//! period after the step before to half a period before that step ([`super::release`] says
-//! why: releasing exactly at a due time that falls on a step would race that step's read and
-//! cost a period). Nothing spins: with nothing
-//! in flight it sleeps until the next ring (at most 100 ms, to look for the launcher's stop).
+//! (`ppoll` on the wake-up's descriptor: nanosecond timeouts, see [`super::wait`]; at least
+//! [`MIN_SLEEP_NS`] between release passes). After a ring it offers what arrived to the links
+//! (at the sender's nominal send time); then it publishes every packet whose release instant
+//! passed. The instant is the packet's due time moved into the window in which the agent step
+//! that `coop sim` would deliver it at reads it: from a quarter period after the step before
+//! to half a period before that step ([`super::release`] says why: releasing exactly at a due
+//! time that falls on a step would race that step's read and cost a period). Nothing spins:
+//! with nothing in flight it sleeps until the next ring (at most 100 ms, to look for the
+//! launcher's stop).
 //!
 //! Each packet carries its trip: the agent's publish time, the emulator's read and release
 //! times and the scheduled instant (ns, `CLOCK_MONOTONIC`); the reading agent adds its read
