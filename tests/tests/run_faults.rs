@@ -106,11 +106,21 @@ fn a_killed_agent_with_restart_on_failure_rejoins() {
         "{err}"
     );
     let s = json(&summary);
+    // The gap may be shorter than the 50 ms silence limit (then arm_a never calls the link
+    // silent); either way both directions carry packets again after the restart.
     let a = agent(&s, "arm_a");
-    assert!(a["silent_since_s"].is_f64(), "arm_a never noticed: {a}");
     assert_eq!(a["ends_silent_at_end"], 0, "arm_b did not rejoin: {a}");
     let b = agent(&s, "arm_b");
     assert!(b["last_sample_s"].as_f64().unwrap() >= 1.45, "{b}");
+    let heard = |x: &serde_json::Value| x["ends"][0]["received"].as_u64().unwrap();
+    // The new arm_b process (its counters start at its restart, 0.5 s in) hears arm_a ...
+    assert!(
+        heard(b) >= 500,
+        "restarted arm_b heard {} packets: {b}",
+        heard(b)
+    );
+    // ... and arm_a hears arm_b for all but the gap (1.5 s at 1 kHz).
+    assert!(heard(a) >= 1200, "arm_a heard {} packets: {a}", heard(a));
     assert!(s["energy"]["channel_min_j"].as_f64().unwrap() >= -1e-9);
     assert!(Summary::open(&mcap).unwrap().complete);
 }

@@ -2,8 +2,8 @@
 //! The two-arm r-PBC scenario converges like `coop sim` does: after 3 s the formation error (0.906
 //! m at the start) is within 50 % of the simulator's at 3 s (0.142 m, on its way to 1.6 mm at
 //! 10 s), and the
-//! channels stay passive. The tolerance covers what real time changes: packets released on the
-//! emulator's grid and grid points skipped after late wake-ups (the plant then moves on under the
+//! channels stay passive. The tolerance covers what real time changes: packets released at their
+//! due instants but read a step late now and then, and grid points skipped after late wake-ups (the plant then moves on under the
 //! held input); on this 2-core VM shared by several builds, 0.13 to 0.19 m was seen.
 
 #[path = "support/run.rs"]

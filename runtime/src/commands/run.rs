@@ -23,6 +23,10 @@ pub struct RunArgs {
     /// Override the scenario's duration (s).
     #[arg(long)]
     pub duration: Option<f64>,
+    /// Run with this method instead of the file's (`ida-pbc` or `r-pbc`); every agent needs the
+    /// method's gain table.
+    #[arg(long)]
+    pub method: Option<String>,
     /// Write the run summary (the simulator's, plus timing and process events) as JSON.
     #[arg(long)]
     pub summary: Option<PathBuf>,
@@ -52,6 +56,8 @@ pub struct ChildArgs {
     pub lockstep: bool,
     #[arg(long)]
     pub duration: Option<f64>,
+    #[arg(long)]
+    pub method: Option<String>,
 }
 
 #[derive(clap::Args, Debug)]
@@ -92,7 +98,11 @@ pub struct RecordArgs {
 
 fn control(c: &ChildArgs) -> Result<Control, Failure> {
     child_signals();
-    let sc = scenario::load(&c.scenario)?;
+    let mut sc = scenario::load(&c.scenario)?;
+    if let Some(m) = &c.method {
+        sc = scenario::validate::with_method(sc, m)
+            .map_err(|e| Failure::BadInput(anyhow::anyhow!("--method {m}: {e}")))?;
+    }
     let run = RunId::new(&c.run_id).map_err(|e| Failure::BadInput(e.into()))?;
     let mode = if c.lockstep {
         Mode::LockStep
@@ -118,7 +128,11 @@ pub fn record(a: RecordArgs) -> Result<(), Failure> {
 }
 
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
-    let scenario = scenario::load(&args.scenario)?;
+    let mut scenario = scenario::load(&args.scenario)?;
+    if let Some(m) = &args.method {
+        scenario = scenario::validate::with_method(scenario, m)
+            .map_err(|e| Failure::BadInput(anyhow::anyhow!("--method {m}: {e}")))?;
+    }
     if let Some(d) = args.duration {
         if !(d.is_finite() && d > 0.0) {
             return Err(Failure::BadInput(anyhow::anyhow!(
@@ -134,6 +148,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
             Mode::RealTime
         },
         duration_s: args.duration,
+        method: args.method.clone(),
         record: args.record.clone(),
         restart: args.restart,
         cpu0: args.pin,

@@ -32,6 +32,8 @@ pub struct LaunchOptions {
     pub scenario_path: PathBuf,
     pub mode: Mode,
     pub duration_s: Option<f64>,
+    /// The method instead of the file's (`--method`), passed to every child.
+    pub method: Option<String>,
     pub record: Option<PathBuf>,
     /// Overrides every process's policy (the scenario's per agent, `never` for the emulator).
     pub restart: Option<Restart>,
@@ -323,6 +325,10 @@ pub fn run(
     if let Some(d) = opts.duration_s {
         common.push("--duration".into());
         common.push(format!("{d}"));
+    }
+    if let Some(m) = &opts.method {
+        common.push("--method".into());
+        common.push(m.clone());
     }
     let cpus = core_affinity::get_core_ids().map_or(1, |c| c.len()).max(1);
     let mut procs = Vec::new();

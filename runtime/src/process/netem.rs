@@ -4,121 +4,356 @@
 //! receiver's rx service.
 //!
 //! Lock-step: at tick k it offers the packets sent at step k-1, then releases those due at step k.
-//! Real time: it wakes on a grid half a period before each agent step (absolute sleeps on
-//! `CLOCK_MONOTONIC`), offers what was sent and releases what is due by that step.
+//!
+//! Real time: it sleeps until a packet arrives (every agent rings the emulator's wake-up after
+//! each send) or the earliest release instant of any packet in flight, whichever is first
+//! (`ppoll` on the wake-up's descriptor: nanosecond timeouts, see [`super::wait`]; at least
+//! [`MIN_SLEEP_NS`] between release passes). After a ring it offers what arrived to the links
+//! (at the sender's nominal send time); then it publishes every packet whose release instant
+//! passed. The instant is the packet's due time moved into the window in which the agent step
+//! that `coop sim` would deliver it at reads it: from a quarter period after the step before
+//! to half a period before that step ([`super::release`] says why: releasing exactly at a due
+//! time that falls on a step would race that step's read and cost a period). Nothing spins:
+//! with nothing in flight it sleeps until the next ring (at most 100 ms, to look for the
+//! launcher's stop).
+//!
+//! Each packet carries its trip: the agent's publish time, the emulator's read and release
+//! times and the scheduled instant (ns, `CLOCK_MONOTONIC`); the reading agent adds its read
+//! time (see [`super::timing`]).
 
 use super::control::{Control, Mode};
+use super::release::ReleaseSchedule;
+use super::timing::{self, NetemStats};
 use super::wire::{Phase, WireWave, NETEM};
-use crate::rt::{Clock, MonotonicClock};
+use crate::rt::{MonotonicClock, RtRequest};
 use crate::sim;
-use crate::transport::{Receiver, Sender, TransportNode};
-use coop_network::Link;
+use crate::transport::{Receiver, Sender, TransportNode, Waiter};
+use coop_network::{Link, WavePacket};
 
-struct Netem {
-    links: Vec<[Link; 2]>,
-    /// tx[e][d], rx[e][d]: d = 0 is a -> b, d = 1 is b -> a (the simulator's link order).
-    tx: Vec<[Receiver<WireWave>; 2]>,
-    rx: Vec<[Sender<WireWave>; 2]>,
-    /// Agent publish → emulator read at its next grid point (ns).
-    hop_tx: crate::rt::LatencyStats,
-    realtime: bool,
+/// Longest sleep with nothing due: the stop tick also rings, this only bounds a lost ring.
+const IDLE_WAIT_NS: u64 = 100_000_000;
+
+/// Shortest sleep between two release passes (ns). A wake-up costs ~30 µs of CPU in this VM
+/// (timer programming and the switch, measured with `perf` on `coop bench netem`); with 100
+/// links at 1 kHz whose due times are 10 µs apart, waking for each saturated the emulator's
+/// CPU and, under SCHED_FIFO, RT throttling stopped it for 50 ms at a time (release error p99
+/// 30 ms). Releases due within this of each other go out in one pass, each at most this late:
+/// about one wake-up latency, which they would mostly have been anyway.
+const MIN_SLEEP_NS: u64 = 20_000;
+
+/// Slots of a link's stamp ring: packets in flight beyond it lose their stamps (not the packet).
+const STAMP_SLOTS: usize = 4096;
+
+#[derive(Clone, Copy)]
+struct Stamp {
+    seq: u64,
+    sent_ns: u64,
+    in_ns: u64,
 }
 
-impl Netem {
-    /// Offers every waiting tx packet to its link, at send time `t_send(packet)`.
-    fn take(&mut self, t_send: impl Fn(&WireWave) -> f64) -> anyhow::Result<()> {
-        for (e, pair) in self.tx.iter().enumerate() {
-            for (d, rx) in pair.iter().enumerate() {
-                while let Some(mut w) = rx.try_receive()? {
-                    w.netem_in_ns = MonotonicClock::read();
-                    if self.realtime {
-                        self.hop_tx.record(w.netem_in_ns.saturating_sub(w.sent_ns));
-                    }
-                    self.links[e][d].send(&w.packet, t_send(&w));
+/// The emulator's timestamps of the packets in flight on one link, by sequence number (the
+/// `Link` holds only the packet). Fixed size, allocated once.
+struct Stamps {
+    slots: Vec<Stamp>,
+}
+
+impl Stamps {
+    fn new() -> Self {
+        Self {
+            slots: vec![
+                Stamp {
+                    seq: u64::MAX,
+                    sent_ns: 0,
+                    in_ns: 0
+                };
+                STAMP_SLOTS
+            ],
+        }
+    }
+
+    fn put(&mut self, seq: u64, sent_ns: u64, in_ns: u64) {
+        self.slots[seq as usize % STAMP_SLOTS] = Stamp {
+            seq,
+            sent_ns,
+            in_ns,
+        };
+    }
+
+    /// (sent, in) of `seq`, zeros when its slot was reused meanwhile.
+    fn get(&self, seq: u64) -> (u64, u64) {
+        let s = self.slots[seq as usize % STAMP_SLOTS];
+        if s.seq == seq {
+            (s.sent_ns, s.in_ns)
+        } else {
+            (0, 0)
+        }
+    }
+}
+
+/// One directed link and its two services: tx (sender → emulator), rx (emulator → receiver).
+pub struct DirectedLink {
+    pub link: Link,
+    tx: Receiver<WireWave>,
+    rx: Sender<WireWave>,
+    stamps: Stamps,
+}
+
+impl DirectedLink {
+    pub fn new(link: Link, tx: Receiver<WireWave>, rx: Sender<WireWave>) -> Self {
+        Self {
+            link,
+            tx,
+            rx,
+            stamps: Stamps::new(),
+        }
+    }
+
+    /// The release of the first packet in flight (`at_ns` = [`NOTHING`] when there is none).
+    fn next_release(&self, schedule: &ReleaseSchedule) -> super::release::Release {
+        match self.link.peek_next() {
+            Some((due_s, p)) => schedule.release(due_s, p.t_send_s),
+            None => super::release::Release {
+                at_ns: NOTHING,
+                k: super::wire::NO_STEP,
+            },
+        }
+    }
+}
+
+/// The emulator: its links and, in real time, its statistics.
+pub struct Emulator {
+    links: Vec<DirectedLink>,
+    /// Real time: release instant of each link's first packet ([`NOTHING`]: none in flight).
+    next_at: Vec<u64>,
+    pub stats: NetemStats,
+}
+
+/// [`Emulator::next_at`] of a link with nothing in flight.
+const NOTHING: u64 = u64::MAX;
+
+fn publish(rx: &Sender<WireWave>, w: WireWave, error: &mut Option<anyhow::Error>) {
+    if let Err(e) = rx.send(w) {
+        error.get_or_insert(e.into());
+    }
+}
+
+impl Emulator {
+    /// Allocates the statistics once.
+    pub fn new(links: Vec<DirectedLink>) -> Self {
+        Self {
+            next_at: vec![NOTHING; links.len()],
+            links,
+            stats: NetemStats::default(),
+        }
+    }
+
+    /// Lock-step tick k: offers the packets sent at step k-1 (at `(k-1) Ts`), then releases
+    /// those due by `k Ts`.
+    pub fn lockstep_tick(&mut self, k: u64, ts: f64) -> anyhow::Result<()> {
+        if k > 0 {
+            let t_prev = (k - 1) as f64 * ts;
+            for l in &mut self.links {
+                while let Some(w) = l.tx.try_receive()? {
+                    l.link.send(&w.packet, t_prev);
                 }
+            }
+        }
+        let t = k as f64 * ts;
+        let mut error = None;
+        for l in &mut self.links {
+            let rx = &l.rx;
+            l.link.deliver_due(t, |p| {
+                let now = MonotonicClock::read();
+                let mut w = WireWave::sent(*p, 0);
+                w.netem_in_ns = now;
+                w.netem_out_ns = now;
+                publish(rx, w, &mut error);
+            });
+        }
+        error.map_or(Ok(()), Err)
+    }
+
+    /// Lock-step, at Stop: the last step's packets were sent but are never due; count them on
+    /// their links as the simulator does (sent at t = steps * Ts, then in flight).
+    pub fn lockstep_finish(&mut self, steps: u64, ts: f64) -> anyhow::Result<()> {
+        let t_last = steps as f64 * ts;
+        for l in &mut self.links {
+            while let Some(w) = l.tx.try_receive()? {
+                l.link.send(&w.packet, t_last);
             }
         }
         Ok(())
     }
 
-    /// Releases every packet due by `t_s`, in the simulator's order.
-    fn release(&mut self, t_s: f64) -> anyhow::Result<()> {
-        let mut error = None;
-        for (e, links) in self.links.iter_mut().enumerate() {
-            for slot in 0..2 {
-                let d = 1 - slot;
-                let out = &self.rx[e][d];
-                links[d].deliver_due(t_s, |p| {
-                    let now = MonotonicClock::read();
-                    let w = WireWave {
-                        packet: *p,
-                        sent_ns: 0,
-                        netem_in_ns: now,
-                        netem_out_ns: now,
-                    };
-                    if let Err(err) = out.send(w) {
-                        error.get_or_insert(err);
-                    }
-                });
+    /// Every link's counters, as pairs `[a -> b, b -> a]` in edge order.
+    pub fn link_stats(&self) -> Vec<[coop_network::LinkStats; 2]> {
+        self.links
+            .chunks(2)
+            .map(|p| [*p[0].link.stats(), *p[1].link.stats()])
+            .collect()
+    }
+
+    /// Real time: offers every waiting packet to its link at its nominal send time and
+    /// refreshes the release instant of the links that got one. RT-safe.
+    pub fn take(&mut self, schedule: &ReleaseSchedule) -> anyhow::Result<()> {
+        for (l, next) in self.links.iter_mut().zip(self.next_at.iter_mut()) {
+            let mut got = false;
+            while let Some(w) = l.tx.try_receive()? {
+                let in_ns = MonotonicClock::read();
+                if w.sent_ns != 0 {
+                    self.stats
+                        .agent_to_netem
+                        .record(in_ns.saturating_sub(w.sent_ns));
+                }
+                l.stamps.put(w.packet.seq, w.sent_ns, in_ns);
+                l.link.send(&w.packet, w.packet.t_send_s);
+                got = true;
+            }
+            if got {
+                *next = l.next_release(schedule).at_ns;
             }
         }
-        match error {
-            Some(e) => Err(e.into()),
-            None => Ok(()),
+        Ok(())
+    }
+
+    /// Real time: publishes every packet whose release instant is at or before `now_ns`;
+    /// returns the earliest release instant still pending. Per link in due order; a link is
+    /// looked at only when its cached instant passed. RT-safe.
+    pub fn release_due(
+        &mut self,
+        schedule: &ReleaseSchedule,
+        now_ns: u64,
+    ) -> anyhow::Result<Option<u64>> {
+        let mut error = None;
+        let stats = &self.stats;
+        for (l, next) in self.links.iter_mut().zip(self.next_at.iter_mut()) {
+            if *next > now_ns {
+                continue;
+            }
+            let DirectedLink {
+                link, rx, stamps, ..
+            } = l;
+            while let Some((due_s, p)) = link.peek_next() {
+                let r = schedule.release(due_s, p.t_send_s);
+                if r.at_ns > now_ns {
+                    break;
+                }
+                link.deliver_due(due_s, |p: &WavePacket| {
+                    let (sent_ns, in_ns) = stamps.get(p.seq);
+                    let out_ns = MonotonicClock::read();
+                    stats.release_error.record(out_ns.saturating_sub(r.at_ns));
+                    if in_ns != 0 {
+                        stats.hold.record(out_ns.saturating_sub(in_ns));
+                    }
+                    let w = WireWave {
+                        packet: *p,
+                        sent_ns,
+                        netem_in_ns: in_ns,
+                        netem_out_ns: out_ns,
+                        due_ns: r.at_ns,
+                        due_k: r.k,
+                    };
+                    publish(rx, w, &mut error);
+                });
+                if let Some(e) = error.take() {
+                    return Err(e);
+                }
+            }
+            *next = l.next_release(schedule).at_ns;
+        }
+        let earliest = self.next_at.iter().copied().min().unwrap_or(NOTHING);
+        Ok((earliest != NOTHING).then_some(earliest))
+    }
+
+    /// Real time until `stop()` says so: after a ring, read the tx services (and ask `stop`);
+    /// release what is due; sleep on `waiter` (this process's wake-up, named `service` in
+    /// errors) until a ring or the next release instant, at least [`MIN_SLEEP_NS`] when
+    /// packets are in flight.
+    pub fn run_realtime(
+        &mut self,
+        schedule: &ReleaseSchedule,
+        waiter: &Waiter,
+        service: &str,
+        mut stop: impl FnMut() -> anyhow::Result<bool>,
+    ) -> anyhow::Result<()> {
+        // Senders publish, then ring: a ring collected means packets to read; a wake-up on a
+        // release instant alone skips reading every tx service.
+        let mut rung = true;
+        loop {
+            if rung {
+                self.take(schedule)?;
+            }
+            let now = MonotonicClock::read();
+            let next = self.release_due(schedule, now)?;
+            if rung && stop()? {
+                return Ok(());
+            }
+            let deadline = next
+                .map(|n| n.max(MonotonicClock::read() + MIN_SLEEP_NS))
+                .unwrap_or(NOTHING)
+                .min(now + IDLE_WAIT_NS);
+            let rings = super::wait::wait_until(waiter, deadline, service)?;
+            // The idle bound also looks for a stop whose ring was lost.
+            rung = rings > 0 || MonotonicClock::read() >= now + IDLE_WAIT_NS;
         }
     }
 }
 
 /// Runs the emulator until the launcher says stop; then writes the tx-hop latency to `stats`
-/// and every link's counters to `links` (`[[a -> b, b -> a], ...]` in edge order).
+/// (and, for `coop bench loop`, its timing report, see [`super::timing`]), and every link's
+/// counters to `links` (`[[a -> b, b -> a], ...]` in edge order).
 pub fn run(
     ctl: Control,
     stats: Option<std::path::PathBuf>,
     links: Option<std::path::PathBuf>,
 ) -> anyhow::Result<()> {
     let mut net = None;
-    let result = run_inner(&ctl, &mut net);
-    if let (Some(path), Some(net)) = (links, net.as_ref()) {
-        let s: &Netem = net;
-        let all: Vec<[coop_network::LinkStats; 2]> = s
-            .links
-            .iter()
-            .map(|pair| [*pair[0].stats(), *pair[1].stats()])
-            .collect();
-        std::fs::write(&path, serde_json::to_vec(&all)?)?;
-    }
-    if let (Some(path), Some(net)) = (stats, net.as_ref()) {
-        let s: &Netem = net;
-        let json = serde_json::to_string_pretty(&s.hop_tx.snapshot().summary())?;
-        std::fs::write(&path, json)?;
+    let mut lead_ns = 0;
+    let result = run_inner(&ctl, &mut net, &mut lead_ns);
+    if let Some(net) = net.as_ref() {
+        let s: &Emulator = net;
+        if let Some(path) = stats {
+            let json = serde_json::to_string_pretty(&s.stats.agent_to_netem.snapshot().summary())?;
+            std::fs::write(&path, json)?;
+        }
+        if let Some(path) = links {
+            std::fs::write(&path, serde_json::to_vec(&s.link_stats())?)?;
+        }
+        if let (Some(dir), Mode::RealTime) = (timing::timing_dir(), ctl.mode) {
+            timing::write_report(&dir, timing::NETEM_FILE, &s.stats.report(lead_ns))?;
+        }
     }
     result
 }
 
-fn run_inner(ctl: &Control, slot: &mut Option<Netem>) -> anyhow::Result<()> {
+fn run_inner(ctl: &Control, slot: &mut Option<Emulator>, lead: &mut u64) -> anyhow::Result<()> {
     let sc = &ctl.scenario;
     let node = TransportNode::named(NETEM).create()?;
     let svc = &ctl.services;
-    let mut tx = Vec::new();
-    let mut rx = Vec::new();
-    for e in &sc.edges {
-        let (a, b) = (&sc.agents[e.a].name, &sc.agents[e.b].name);
-        tx.push([
+    let mut links = Vec::new();
+    // Link pairs in the simulator's order: [a -> b, b -> a].
+    for (e, pair) in sim::links(sc)
+        .map_err(anyhow::Error::new)?
+        .into_iter()
+        .enumerate()
+    {
+        let (a, b) = (
+            &sc.agents[sc.edges[e].a].name,
+            &sc.agents[sc.edges[e].b].name,
+        );
+        let [ab, ba] = pair;
+        links.push(DirectedLink::new(
+            ab,
             svc.link_tx_receiver(&node, a, b)?,
-            svc.link_tx_receiver(&node, b, a)?,
-        ]);
-        rx.push([
             svc.link_rx_sender(&node, a, b)?,
+        ));
+        links.push(DirectedLink::new(
+            ba,
+            svc.link_tx_receiver(&node, b, a)?,
             svc.link_rx_sender(&node, b, a)?,
-        ]);
+        ));
     }
-    let net = slot.insert(Netem {
-        links: sim::links(sc).map_err(anyhow::Error::new)?,
-        tx,
-        rx,
-        hop_tx: crate::rt::LatencyStats::new(0),
-        realtime: ctl.mode == Mode::RealTime,
-    });
+    let net = slot.insert(Emulator::new(links));
     let ts = sc.period_s;
     let port = ctl.port(&node, NETEM, sc.agents.len() as u32)?;
     port.ack(Phase::Ready, 0)?;
@@ -126,18 +361,13 @@ fn run_inner(ctl: &Control, slot: &mut Option<Netem>) -> anyhow::Result<()> {
         Mode::LockStep => loop {
             match port.next_tick()? {
                 (Phase::Netem, k) => {
-                    if k > 0 {
-                        let t_prev = (k - 1) as f64 * ts;
-                        net.take(|_| t_prev)?;
-                    }
-                    net.release(k as f64 * ts)?;
+                    net.lockstep_tick(k, ts)?;
                     port.ack(Phase::Netem, k)?;
                 }
                 (Phase::Stop, _) => {
                     // The last step's packets were sent but are never due: count them on their
                     // links as the simulator does (sent at t = steps * Ts, then in flight).
-                    let t_last = ctl.steps as f64 * ts;
-                    net.take(|_| t_last)?;
+                    net.lockstep_finish(ctl.steps, ts)?;
                     return Ok(());
                 }
                 _ => {}
@@ -151,25 +381,25 @@ fn run_inner(ctl: &Control, slot: &mut Option<Netem>) -> anyhow::Result<()> {
                     _ => {}
                 }
             };
-            let period_ns = (ts * 1e9).round() as u64;
-            let half = period_ns / 2;
-            // Release grid: half a period before each agent step, on an absolute clock sleep
-            // (an event wait with a timeout woke up to ~0.5 ms late here, which pushed releases
-            // past the agent's read and added a period of delay). At grid point
-            // start + kT - T/2 it releases what is due by the agent's step k at start + kT.
-            let mut k: u64 = 0;
-            loop {
-                let grid = (start + k * period_ns).saturating_sub(half);
-                MonotonicClock.sleep_until(grid);
-                net.take(|w| w.packet.t_send_s)?;
-                net.release(k as f64 * ts)?;
-                // Skip grid points that passed while this one ran late.
-                let now = MonotonicClock.now();
-                k = ((now + half).saturating_sub(start) / period_ns + 1).max(k + 1);
-                if let Some((Phase::Stop, _)) = port.try_tick()? {
-                    return Ok(());
+            // SCHED_OTHER threads sleep with 50 µs of timer slack by default: the release
+            // instants want the hrtimer's precision.
+            let _rt = crate::rt::apply(&RtRequest {
+                timer_slack_ns: Some(1),
+                ..RtRequest::default()
+            });
+            let schedule = ReleaseSchedule::for_agents(start, ts);
+            *lead = schedule.lead_ns();
+            let service = ctl.services.names.wake(NETEM)?;
+            // Every waiting tick is read: a resent Start (for a restarted process) must not
+            // hide a Stop behind it until the next wake-up.
+            net.run_realtime(&schedule, &port.waiter, &service, || {
+                while let Some((phase, _)) = port.try_tick()? {
+                    if phase == Phase::Stop {
+                        return Ok(true);
+                    }
                 }
-            }
+                Ok(false)
+            })
         }
     }
 }
