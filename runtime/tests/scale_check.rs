@@ -21,13 +21,25 @@ fn triangle(z_star_ac: &str) -> String {
 
 #[test]
 fn inconsistent_triangle_is_refused_naming_the_cycle() {
-    let sc = scenario::parse("tri.toml", &triangle("[0.0, 1.5]"), "tri").unwrap();
-    let err = analyse_graph(&sc).unwrap_err().to_string();
+    // The loader refuses it, pointing at the edge that closes the cycle.
+    let err = scenario::parse("tri.toml", &triangle("[0.0, 1.5]"), "tri")
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("infeasible formation"), "{err}");
+    // Breadth-first from p reaches q and r directly: q - r (edges[1]) closes the cycle.
+    assert!(
+        err.contains("tri.toml:") && err.contains("edges[1] = q - r"),
+        "{err}"
+    );
     for name in ["p", "q", "r"] {
         assert!(err.contains(name), "{err}");
     }
     assert!(err.contains("5e-1") || err.contains("0.5"), "{err}");
+    // A scenario changed after loading is checked again by the analysis.
+    let mut sc = scenario::parse("tri.toml", &triangle("[0.0, 1.0]"), "tri").unwrap();
+    sc.edges[2].z_star = [0.0, 1.5];
+    let err = analyse_graph(&sc).unwrap_err().to_string();
+    assert!(err.contains("infeasible formation"), "{err}");
 }
 
 #[test]

@@ -145,3 +145,113 @@ fn coop_check_exits_2_with_the_message_and_no_panic() {
     assert_eq!(out.status.code(), Some(2));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `n` point masses, and `edges` as (a, b, z*) triples; agent i is named `p{i}`.
+fn network(n: usize, edges: &[(usize, usize, [f64; 2])], leaders: &[(usize, [f64; 2])]) -> String {
+    let mut text = String::from("method = \"ida-pbc\"\nduration_s = 1.0\n\n");
+    for i in 0..n {
+        text += &format!(
+            "[[agents]]\nname = \"p{i}\"\nmodel = \"point-mass\"\nq0 = [{i}.0, 0.0]\nida_pbc = {{ kv = [2.0, 2.0] }}\n"
+        );
+        if let Some((_, z)) = leaders.iter().find(|(l, _)| *l == i) {
+            text += &format!(
+                "leader = {{ b = [1.0, 1.0], z_star = [{:?}, {:?}] }}\n",
+                z[0], z[1]
+            );
+        }
+        text += "\n";
+    }
+    for (a, b, z) in edges {
+        text += &format!(
+            "[[edges]]\na = \"p{a}\"\nb = \"p{b}\"\ngain = [1.0, 1.0]\nz_star = [{:?}, {:?}]\n\n",
+            z[0], z[1]
+        );
+    }
+    text
+}
+
+/// A ring p0 - p1 - ... - p(n-1) - p0 whose offsets put the agents on a line 1 m apart, so the
+/// closing edge p(n-1) - p0 carries -(n-1) m and every cycle sums to zero.
+fn line_ring(n: usize) -> Vec<(usize, usize, [f64; 2])> {
+    let mut edges: Vec<_> = (0..n - 1).map(|i| (i, i + 1, [1.0, 0.0])).collect();
+    edges.push((n - 1, 0, [-(n as f64 - 1.0), 0.0]));
+    edges
+}
+
+#[test]
+fn duplicate_edges_name_both_indices_in_either_direction() {
+    let base = line_ring(4);
+    for dup in [(1, 2, [1.0, 0.0]), (2, 1, [-1.0, 0.0])] {
+        let mut edges = base.clone();
+        edges.push(dup);
+        let msg = error_of(&network(4, &edges, &[]));
+        assert!(
+            msg.contains("edges[4]") && msg.contains("duplicates edges[1]"),
+            "{msg}"
+        );
+    }
+}
+
+#[test]
+fn a_feasible_ring_loads_and_an_infeasible_one_names_its_cycle() {
+    let ok = network(5, &line_ring(5), &[(0, [0.0, 0.0]), (3, [3.0, 0.0])]);
+    parse("ring.toml", &ok, "ring").unwrap();
+
+    let mut edges = line_ring(5);
+    edges[2].2 = [1.0, 0.25]; // p2 - p3 off by 0.25 m in y: the ring's one cycle sums to (0, 0.25)
+    let msg = error_of(&network(5, &edges, &[]));
+    // The breadth-first tree from p0 reaches p2 and p3 from both sides: p2 - p3 closes the cycle
+    // p2, p1, p0, p4, p3.
+    for needle in [
+        "infeasible formation",
+        "cycle p2, p1, p0, p4, p3 (5 agents",
+        "eq. 5",
+        "2.5e-1",
+    ] {
+        assert!(
+            msg.contains(needle),
+            "error {msg:?} should contain {needle:?}"
+        );
+    }
+    // It points at the closing edge, with its line.
+    assert!(
+        msg.starts_with("bad.toml:") && msg.contains("edges[2] = p2 - p3"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn leaders_whose_references_disagree_with_the_offsets_are_refused() {
+    // p3 sits 3 m from p0 in the formation, but the references put it 2 m away.
+    let text = network(5, &line_ring(5), &[(0, [0.0, 0.0]), (3, [2.0, 0.0])]);
+    let msg = error_of(&text);
+    assert!(
+        msg.contains("agents[3].leader.z_star") && msg.contains("leaders p0 and p3"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn a_10000_agent_ring_is_checked_in_one_pass() {
+    // Correctness at the size `coop generate` allows; the checks are linear (no timing assert).
+    let n = 10_000;
+    let edges = line_ring(n);
+    parse("big.toml", &network(n, &edges, &[]), "big").unwrap();
+    let mut bad = edges.clone();
+    bad[n / 2].2 = [1.0 + 1e-3, 0.0];
+    let msg = error_of(&network(n, &bad, &[]));
+    assert!(
+        msg.contains("infeasible formation")
+            && msg.contains("(10000 agents")
+            && msg.contains("more)"),
+        "{msg}"
+    );
+    let mut dup = edges;
+    dup.push((n / 2 + 1, n / 2, [-1.0, 0.0]));
+    let msg = error_of(&network(n, &dup, &[]));
+    assert!(
+        msg.contains(&format!("edges[{n}]"))
+            && msg.contains(&format!("duplicates edges[{}]", n / 2)),
+        "{msg}"
+    );
+}

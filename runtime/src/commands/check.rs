@@ -1,8 +1,9 @@
 //! `coop check SCENARIO.toml`: validate a scenario without running it.
 
 use super::Failure;
+use crate::scenario::feasibility::{self, GraphProblem};
 use crate::scenario::{self, Scenario, ScenarioError};
-use coop_network::graph::{FormationCheck, Graph, GraphEdge, Spectrum, DENSE_SPECTRUM_MAX_NODES};
+use coop_network::graph::{FormationCheck, Graph, Spectrum, DENSE_SPECTRUM_MAX_NODES};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -34,7 +35,7 @@ pub fn run(args: &CheckArgs) -> Result<(), Failure> {
             sp.lambda_max()
         ),
         None => println!(
-            "  graph: connected; spectrum skipped ({} agents > {DENSE_SPECTRUM_MAX_NODES}: dense O(n^3))",
+            "  graph: connected; Laplacian spectrum skipped: {} agents > {DENSE_SPECTRUM_MAX_NODES} (the dense eigen-solver is O(n^3) time, 8 n^2 bytes)",
             s.agents.len()
         ),
     }
@@ -79,24 +80,12 @@ pub struct GraphAnalysis {
     pub formation: FormationCheck,
 }
 
-/// The scenario's graph as an undirected weighted graph: weight w_ab = trace(A_ab) / 2 (the mean
-/// of the diagonal gain; exact per dimension when both entries are equal), offsets z*_ab.
+/// The scenario's graph as an undirected weighted graph (see [`feasibility::graph`]).
 // Same error type as `scenario::load`, so the lead can call this from validation.
 #[allow(clippy::result_large_err)]
 pub fn scenario_graph(s: &Scenario) -> Result<Graph, ScenarioError> {
-    Graph::new(
-        s.agents.len(),
-        s.edges
-            .iter()
-            .map(|e| GraphEdge {
-                a: e.a,
-                b: e.b,
-                weight: 0.5 * (e.gain[0] + e.gain[1]),
-                z_star: e.z_star,
-            })
-            .collect(),
-    )
-    .map_err(|e| error(s, format!("the graph is not undirected and simple: {e}")))
+    feasibility::graph(&s.agents, &s.edges)
+        .map_err(|e| error(s, GraphProblem::NotSimple(e).describe(&s.agents, &s.edges)))
 }
 
 fn error(s: &Scenario, message: String) -> ScenarioError {
@@ -110,76 +99,15 @@ fn error(s: &Scenario, message: String) -> ScenarioError {
     }
 }
 
-/// Checks the graph of a validated scenario: undirected and connected (names the components if
-/// not), the Laplacian spectrum, and formation feasibility (paper eq. 5: the offsets sum to zero
-/// around every cycle, and the leaders' references agree with them). Refuses an inconsistent
-/// formation, naming the worst cycle's agents and its residual.
+/// Checks the graph of a scenario: undirected and connected (names the components if not),
+/// formation feasibility (paper eq. 5: the offsets sum to zero around every cycle, and the
+/// leaders' references agree with them), and the Laplacian spectrum up to
+/// [`DENSE_SPECTRUM_MAX_NODES`] agents. `scenario::load` already refuses a disconnected graph or
+/// an infeasible formation; this checks again for scenarios changed after loading.
 #[allow(clippy::result_large_err)]
 pub fn analyse_graph(s: &Scenario) -> Result<GraphAnalysis, ScenarioError> {
-    let graph = scenario_graph(s)?;
-    let components = graph.components();
-    let names = |nodes: &[usize]| {
-        nodes
-            .iter()
-            .map(|&i| s.agents[i].name.as_str())
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    if components.len() > 1 {
-        let groups: Vec<String> = components
-            .iter()
-            .map(|c| format!("{{{}}}", names(c)))
-            .collect();
-        return Err(error(
-            s,
-            format!(
-                "the graph is not connected; components: {}",
-                groups.join(" ")
-            ),
-        ));
-    }
-    let leaders: Vec<(usize, [f64; 2])> = s
-        .agents
-        .iter()
-        .enumerate()
-        .filter_map(|(i, a)| a.leader.as_ref().map(|l| (i, l.z_star)))
-        .collect();
-    let formation = graph.formation(&leaders);
-    if !formation.cycles_consistent() {
-        let c = formation
-            .worst_cycle
-            .as_ref()
-            .expect("inconsistent means a cycle");
-        let e = &s.edges[c.closing_edge];
-        return Err(error(
-            s,
-            format!(
-                "infeasible formation: the offsets z* around the cycle {} (closed by edge {} - {}) sum to ({:e}, {:e}) m, not zero (tolerance {:.1e} m); no rest point has z_a - z_b + z*_ab = 0 on every edge (eq. 5)",
-                names(&c.nodes),
-                s.agents[e.a].name,
-                s.agents[e.b].name,
-                c.residual[0],
-                c.residual[1],
-                formation.tolerance_m()
-            ),
-        ));
-    }
-    if !formation.leaders_consistent() {
-        let l = formation
-            .worst_leader
-            .as_ref()
-            .expect("inconsistent means a leader");
-        return Err(error(
-            s,
-            format!(
-                "infeasible formation: leaders {} and {} have references z* whose difference is off the formation's by ({:e}, {:e}) m",
-                s.agents[l.reference_leader].name,
-                s.agents[l.leader].name,
-                l.residual[0],
-                l.residual[1]
-            ),
-        ));
-    }
+    let (graph, formation) = feasibility::check(&s.agents, &s.edges)
+        .map_err(|p| error(s, p.describe(&s.agents, &s.edges)))?;
     let spectrum = if s.agents.len() <= DENSE_SPECTRUM_MAX_NODES {
         Some(
             graph

@@ -1,8 +1,10 @@
 //! Scenario files: the TOML schema ([`schema`]), its validation into typed, checked values
-//! ([`validate`]), and errors that name the file, line, field and bad value ([`ScenarioError`]).
+//! ([`validate`]), the graph checks every file passes ([`feasibility`]: connected, feasible
+//! formation), and errors that name the file, line, field and bad value ([`ScenarioError`]).
 //! The schema is documented for users in `scenarios/README.md`.
 
 pub mod error;
+pub mod feasibility;
 pub mod schema;
 pub mod validate;
 

@@ -1,12 +1,15 @@
 //! From raw TOML to a checked [`Scenario`]: every value is finite, every gain positive (definite),
-//! every vector of the right length, every name known, the graph connected.
+//! every vector of the right length, every name known, the graph connected and its formation
+//! feasible (see [`super::feasibility`]). Linear in the number of agents and edges.
 
 use super::error::{ScenarioError, Source};
+use super::feasibility::{self, GraphProblem};
 use super::schema::*;
 use coop_agents::laws::{JointQuadratic, SingularityGuard};
 use coop_agents::models::planar_arm::Link;
 use coop_agents::models::UavCoordinates;
 use coop_network::config::{LinkConfig, ReceiverConfig};
+use std::collections::HashMap;
 use std::path::Path;
 use toml::Spanned;
 
@@ -360,32 +363,37 @@ impl Check<'_> {
                 .error(None, "agents", "", "a scenario needs at least one agent"));
         }
         let mut agents = Vec::with_capacity(raw.agents.len());
+        // Name -> index: uniqueness and edge lookups in O(1) each, not a scan per agent or edge.
+        let mut index: HashMap<String, usize> = HashMap::with_capacity(raw.agents.len());
         for (i, a) in raw.agents.iter().enumerate() {
             let spec = self.agent(a, i, method)?;
-            if agents.iter().any(|o: &AgentSpec| o.name == spec.name) {
+            if let Some(first) = index.get(&spec.name) {
                 return self.err(
                     a.name.span(),
                     &format!("agents[{i}].name"),
                     &spec.name,
-                    "is used by another agent; names must be unique",
+                    format!("is used by agents[{first}] too; names must be unique"),
                 );
             }
+            index.insert(spec.name.clone(), i);
             agents.push(spec);
         }
         let mut edges: Vec<EdgeSpec> = Vec::with_capacity(raw.edges.len());
+        // (lower, upper) agent index -> edge index: one edge per unordered pair in O(E).
+        let mut pairs: HashMap<(usize, usize), usize> = HashMap::with_capacity(raw.edges.len());
         for (k, e) in raw.edges.iter().enumerate() {
-            let edge = self.edge(e, k, &agents)?;
-            if edges.iter().any(|o| o.a == edge.a && o.b == edge.b) {
+            let edge = self.edge(e, k, &agents, &index)?;
+            if let Some(first) = pairs.insert((edge.a, edge.b), k) {
                 return self.err(
                     e.a.span(),
                     &format!("edges[{k}]"),
                     format!("{} - {}", e.a.get_ref(), e.b.get_ref()),
-                    "duplicates an earlier edge",
+                    format!("duplicates edges[{first}] (an undirected edge: b - a is a - b)"),
                 );
             }
             edges.push(edge);
         }
-        self.connected(&agents, &edges)?;
+        self.graph(&raw, &agents, &edges)?;
         let default_link = match &raw.network.link {
             Some(l) => {
                 l.get_ref().validate().map_err(|e| {
@@ -402,23 +410,17 @@ impl Check<'_> {
             .collect();
         for (k, o) in raw.network.links.iter().enumerate() {
             let field = |f: &str| format!("network.links[{k}].{f}");
-            let find = |n: &Spanned<String>, f: &str| match agents
-                .iter()
-                .position(|a| &a.name == n.get_ref())
-            {
-                Some(i) => Ok(i),
+            let find = |n: &Spanned<String>, f: &str| match index.get(n.get_ref()) {
+                Some(&i) => Ok(i),
                 None => self.err(n.span(), &field(f), n.get_ref(), "no agent has this name"),
             };
             let (from, to) = (find(&o.from, "from")?, find(&o.to, "to")?);
-            let Some((e, dir)) = edges.iter().enumerate().find_map(|(e, s)| {
-                if (s.a, s.b) == (from, to) {
-                    Some((e, 0))
-                } else if (s.a, s.b) == (to, from) {
-                    Some((e, 1))
-                } else {
-                    None
-                }
-            }) else {
+            let found = match (pairs.get(&(from, to)), pairs.get(&(to, from))) {
+                (Some(&e), _) => Some((e, 0)),
+                (None, Some(&e)) => Some((e, 1)),
+                (None, None) => None,
+            };
+            let Some((e, dir)) = found else {
                 return self.err(
                     o.from.span(),
                     &field("from"),
@@ -796,26 +798,26 @@ impl Check<'_> {
         Ok(Some((k, z_ref)))
     }
 
-    fn edge(&self, e: &RawEdge, k: usize, agents: &[AgentSpec]) -> Result<EdgeSpec, ScenarioError> {
+    fn edge(
+        &self,
+        e: &RawEdge,
+        k: usize,
+        agents: &[AgentSpec],
+        names: &HashMap<String, usize>,
+    ) -> Result<EdgeSpec, ScenarioError> {
         let field = |f: &str| format!("edges[{k}].{f}");
-        let index =
-            |n: &Spanned<String>, f: &str| match agents.iter().position(|a| &a.name == n.get_ref())
-            {
-                Some(i) => Ok(i),
-                None => self.err(
-                    n.span(),
-                    &field(f),
-                    n.get_ref(),
-                    format!(
-                        "no agent has this name (agents: {})",
-                        agents
-                            .iter()
-                            .map(|a| a.name.as_str())
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ),
+        let index = |n: &Spanned<String>, f: &str| match names.get(n.get_ref()) {
+            Some(&i) => Ok(i),
+            None => self.err(
+                n.span(),
+                &field(f),
+                n.get_ref(),
+                format!(
+                    "no agent has this name (agents: {})",
+                    feasibility::agent_list(agents, &(0..agents.len()).collect::<Vec<_>>())
                 ),
-            };
+            ),
+        };
         let (ia, ib) = (index(&e.a, "a")?, index(&e.b, "b")?);
         if ia == ib {
             return self.err(
@@ -893,57 +895,47 @@ impl Check<'_> {
         })
     }
 
-    fn connected(&self, agents: &[AgentSpec], edges: &[EdgeSpec]) -> Result<(), ScenarioError> {
-        let n = agents.len();
-        let mut component = vec![usize::MAX; n];
-        let mut count = 0;
-        for start in 0..n {
-            if component[start] != usize::MAX {
-                continue;
+    /// Connected, and a feasible formation (eq. 5): the error points at the edge that closes the
+    /// worst cycle, or at the leader whose reference disagrees.
+    fn graph(
+        &self,
+        raw: &RawScenario,
+        agents: &[AgentSpec],
+        edges: &[EdgeSpec],
+    ) -> Result<(), ScenarioError> {
+        let Err(problem) = feasibility::check(agents, edges) else {
+            return Ok(());
+        };
+        let message = problem.describe(agents, edges);
+        Err(match &problem {
+            GraphProblem::Cycle { cycle, .. } => {
+                let k = cycle.closing_edge;
+                let e = &raw.edges[k];
+                self.src.error(
+                    Some(e.a.span()),
+                    format!("edges[{k}]"),
+                    format!("{} - {}", e.a.get_ref(), e.b.get_ref()),
+                    message,
+                )
             }
-            let mut stack = vec![start];
-            component[start] = count;
-            while let Some(v) = stack.pop() {
-                for e in edges {
-                    let w = if e.a == v {
-                        e.b
-                    } else if e.b == v {
-                        e.a
-                    } else {
-                        continue;
-                    };
-                    if component[w] == usize::MAX {
-                        component[w] = count;
-                        stack.push(w);
-                    }
-                }
+            GraphProblem::Leaders { leaders, .. } => {
+                let i = leaders.leader;
+                let span = raw.agents[i]
+                    .leader
+                    .as_ref()
+                    .map(|l| l.z_star.span())
+                    .unwrap_or(raw.agents[i].name.span());
+                self.src.error(
+                    Some(span),
+                    format!("agents[{i}].leader.z_star"),
+                    "",
+                    message,
+                )
             }
-            count += 1;
-        }
-        if count > 1 {
-            let groups: Vec<String> = (0..count)
-                .map(|c| {
-                    format!(
-                        "{{{}}}",
-                        (0..n)
-                            .filter(|&i| component[i] == c)
-                            .map(|i| agents[i].name.as_str())
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    )
-                })
-                .collect();
-            return Err(self.src.error(
-                None,
-                "edges",
-                "",
-                format!(
-                    "the graph is not connected; components: {}",
-                    groups.join(" ")
-                ),
-            ));
-        }
-        Ok(())
+            GraphProblem::Disconnected { .. } | GraphProblem::NotSimple(_) => {
+                self.src.error(None, "edges", "", message)
+            }
+        })
     }
 }
 
