@@ -75,6 +75,7 @@ fn ring_of_100_decays_at_the_lambda_2_rate() {
         leaders: 0,
         formation: Formation::None,
         duration_s: 10.0,
+        delay_s: None,
     })
     .unwrap();
     let mut sc = scenario::parse("ring-100.toml", &text, "ring-100").unwrap();

@@ -33,6 +33,9 @@ pub struct GenerateArgs {
     /// Simulated duration (s).
     #[arg(long, default_value_t = 10.0)]
     pub duration: f64,
+    /// A constant delay on every directed link (s); default one control period.
+    #[arg(long)]
+    pub delay: Option<f64>,
     /// Output file; default standard output.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -54,6 +57,7 @@ pub fn run(args: &GenerateArgs) -> Result<(), Failure> {
         leaders: args.leaders,
         formation: args.formation,
         duration_s: args.duration,
+        delay_s: args.delay,
     };
     let text = generate::generate(&spec).map_err(|e| Failure::BadInput(e.into()))?;
     match &args.out {

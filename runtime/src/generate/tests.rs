@@ -12,6 +12,7 @@ fn spec(topology: Topology, agents: usize, method: Method, formation: Formation)
         leaders: 2,
         formation,
         duration_s: 10.0,
+        delay_s: None,
     }
 }
 
@@ -71,4 +72,22 @@ fn bad_arguments_are_refused() {
         generate(&s),
         Err(GenerateError::Disconnected { .. })
     ));
+}
+
+#[test]
+fn delay_option_writes_a_constant_link_delay_the_loader_reads() {
+    let mut s = spec(Topology::Ring, 16, Method::RPbc, Formation::Circle);
+    s.delay_s = Some(0.02);
+    let sc = scenario::parse("ring.toml", &generate(&s).unwrap(), "ring").unwrap();
+    assert_eq!(sc.network.links.len(), 16);
+    for pair in &sc.network.links {
+        for link in pair {
+            assert_eq!(
+                link.delay,
+                coop_network::config::DelayConfig::Constant { delay_s: 0.02 }
+            );
+        }
+    }
+    s.delay_s = Some(-1.0);
+    assert_eq!(generate(&s), Err(GenerateError::Delay(-1.0)));
 }
