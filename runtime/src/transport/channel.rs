@@ -106,6 +106,9 @@ where
             .history_size(self.history)
             .max_publishers(self.publishers)
             .max_subscribers(self.subscribers)
+            // Every port lives in some node, so this bounds the nodes; iceoryx2's default (20)
+            // refused the 35 processes of a 32-agent `coop run` on the shared tick service.
+            .max_nodes(self.publishers + self.subscribers)
             .open_or_create()
             .map_err(|e| {
                 err(format!(

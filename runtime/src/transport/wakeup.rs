@@ -62,7 +62,9 @@ impl<'n> WakeupBuilder<'n> {
             .service_builder(&name)
             .event()
             .max_notifiers(self.ringers)
-            .max_nodes(64)
+            // Nodes hold at least one notifier or listener each: a bound that grows with the
+            // ringers instead of a fixed 64 processes.
+            .max_nodes(self.ringers + 2)
             .max_listeners(2)
             .open_or_create()
             .map_err(|e| err(e.to_string()))
