@@ -48,111 +48,12 @@ pub enum SimError {
     Observer(anyhow::Error),
 }
 
-/// Per-agent running statistics in flat arrays (index = agent), filled after each `command`.
+/// Per-agent running statistics.
 struct AgentStats {
-    path_m: Vec<f64>,
-    last_z: Vec<V2>,
-    /// |tau| maxima of agent i at `tau_offsets[i]..tau_offsets[i + 1]`.
+    path: f64,
+    last_z: V2,
     max_tau: Vec<f64>,
-    tau_offsets: Vec<usize>,
-    singular: Vec<u64>,
-    /// This step's leader potential and law storage (J), summed into H_d in agent order.
-    leader_j: Vec<f64>,
-    storage_j: Vec<f64>,
-}
-
-impl AgentStats {
-    /// Measures every node once (the start point of the path lengths).
-    fn new(nodes: &mut [Node]) -> Self {
-        let mut tau_offsets = vec![0];
-        let mut last_z = Vec::with_capacity(nodes.len());
-        for n in nodes.iter_mut() {
-            n.measure();
-            last_z.push(n.agent.z());
-            tau_offsets.push(tau_offsets.last().copied().unwrap_or(0) + n.agent.dims().1);
-        }
-        let count = nodes.len();
-        Self {
-            path_m: vec![0.0; count],
-            last_z,
-            max_tau: vec![0.0; tau_offsets[count]],
-            tau_offsets,
-            singular: vec![0; count],
-            leader_j: vec![0.0; count],
-            storage_j: vec![0.0; count],
-        }
-    }
-
-    fn record(&mut self, i: usize, n: &Node) {
-        let s = n.agent.signals();
-        self.leader_j[i] = n.leader_potential_j;
-        self.storage_j[i] = s.storage_j;
-        let z = n.agent.z();
-        self.path_m[i] += (z - self.last_z[i]).norm();
-        self.last_z[i] = z;
-        let range = self.tau_offsets[i]..self.tau_offsets[i + 1];
-        for (m, tau) in self.max_tau[range].iter_mut().enumerate() {
-            *tau = tau.max(s.tau[m].abs());
-        }
-        self.singular[i] += u64::from(s.singular);
-    }
-
-    fn max_tau(&self, i: usize) -> &[f64] {
-        &self.max_tau[self.tau_offsets[i]..self.tau_offsets[i + 1]]
-    }
-}
-
-/// The edge ends of every agent, `(edge, slot)` in edge order, in one flat array.
-struct Incoming {
-    offsets: Vec<usize>,
-    ends: Vec<(usize, usize)>,
-}
-
-impl Incoming {
-    fn new(scenario: &Scenario) -> Self {
-        let n = scenario.agents.len();
-        let mut offsets = vec![0usize; n + 1];
-        for e in &scenario.edges {
-            offsets[e.a + 1] += 1;
-            offsets[e.b + 1] += 1;
-        }
-        for i in 0..n {
-            offsets[i + 1] += offsets[i];
-        }
-        let mut fill = offsets.clone();
-        let mut ends = vec![(0, 0); 2 * scenario.edges.len()];
-        for (k, e) in scenario.edges.iter().enumerate() {
-            for (slot, agent) in [(0, e.a), (1, e.b)] {
-                ends[fill[agent]] = (k, slot);
-                fill[agent] += 1;
-            }
-        }
-        Self { offsets, ends }
-    }
-
-    fn of(&self, agent: usize) -> &[(usize, usize)] {
-        &self.ends[self.offsets[agent]..self.offsets[agent + 1]]
-    }
-}
-
-fn observe_agent(observers: &mut [&mut dyn RunObserver], i: usize, t: f64, s: &agent::Signals) {
-    let sample = AgentSample {
-        t_s: t,
-        q: &s.q[..s.n],
-        q_dot: &s.q_dot[..s.n],
-        z: &s.z,
-        z_dot: &s.z_dot,
-        r: &s.y,
-        tau: &s.tau[..s.m],
-        tau_c: &s.coop,
-        energy_j: s.energy_j,
-        storage_j: s.storage_j,
-        outline: &s.outline[..s.outline_len],
-        singular: s.singular,
-    };
-    for o in observers.iter_mut() {
-        o.agent(i, &sample);
-    }
+    singular: u64,
 }
 
 /// Per-edge running statistics: the last time the error was at or above each threshold.
@@ -252,7 +153,18 @@ pub fn run(
     for o in observers.iter_mut() {
         o.start(&meta).map_err(SimError::Observer)?;
     }
-    let mut agent_stats = AgentStats::new(&mut nodes);
+    let mut agent_stats: Vec<AgentStats> = nodes
+        .iter_mut()
+        .map(|n| {
+            n.measure();
+            AgentStats {
+                path: 0.0,
+                last_z: n.agent.z(),
+                max_tau: vec![0.0; n.agent.dims().1],
+                singular: 0,
+            }
+        })
+        .collect();
     let mut edge_stats: Vec<EdgeStats> = scenario
         .edges
         .iter()
@@ -263,46 +175,30 @@ pub fn run(
         })
         .collect();
     let mut ticks: Vec<[EndTick; 2]> = vec![[EndTick::default(); 2]; scenario.edges.len()];
-    let incoming = Incoming::new(scenario);
-    // This step's z of every agent (after `measure`), for the edge loop.
-    let mut z: Vec<V2> = nodes.iter().map(|n| n.agent.z()).collect();
     let mut hd_prev: Option<f64> = None;
     let mut hd_max_increase = f64::NEG_INFINITY;
     let mut progress = Progress::new(options.progress, steps);
 
-    // Two passes over the agents per step (plant, measure and receive; then exchange, send and
-    // command), one over the edges: each agent's state is brought into cache twice per step, not
-    // five times. The order of every floating-point operation is the one the agent processes use
-    // (node.rs): all deliveries of step k before any send of step k, the edge terms of H_d in
-    // edge order, then each agent's, so `coop run --lockstep` stays equal to the bit.
     for k in 0..=steps {
         let t = k as f64 * ts;
-        for (i, n) in nodes.iter_mut().enumerate() {
-            if k > 0 {
-                n.agent.advance(ts, scenario.substeps);
-            }
+        for n in nodes.iter_mut() {
             n.measure();
-            z[i] = n.agent.z();
-            for &(e, slot) in incoming.of(i) {
+        }
+        for (e, spec) in scenario.edges.iter().enumerate() {
+            let ends = [spec.a, spec.b];
+            for slot in 0..2 {
                 // links[e][1 - slot] carries packets towards `slot`.
-                links[e][1 - slot].deliver_due(t, |p| n.receive(e, p));
+                let node = &mut nodes[ends[slot]];
+                links[e][1 - slot].deliver_due(t, |p| node.receive(e, p));
             }
         }
-        let mut fault: Option<(usize, agent::AgentFault)> = None;
-        for (i, n) in nodes.iter_mut().enumerate() {
+        for n in nodes.iter_mut() {
             n.exchange(k, t, |end, tick, packet| {
                 ticks[end.edge][end.slot] = *tick;
                 if let Some(p) = packet {
                     links[end.edge][end.slot].send(p, t);
                 }
             });
-            if fault.is_some() {
-                continue;
-            }
-            match n.command(t) {
-                Ok(()) => agent_stats.record(i, n),
-                Err(f) => fault = Some((i, f)),
-            }
         }
         let mut hd = 0.0;
         for (e, spec) in scenario.edges.iter().enumerate() {
@@ -311,7 +207,8 @@ pub fn run(
                 ledgers[e].record(ts, ta.power_w + tb.power_w);
             }
             // Consensus error on the true coordinates, eq. 5; for IDA-PBC also the edge potential.
-            let err_vec = z[spec.a] - z[spec.b] + V2::new(spec.z_star[0], spec.z_star[1]);
+            let err_vec = nodes[spec.a].agent.z() - nodes[spec.b].agent.z()
+                + V2::new(spec.z_star[0], spec.z_star[1]);
             if scenario.method == Method::IdaPbc {
                 hd += coop_agents::potentials::EdgePotential::value(&couplings[e], &err_vec);
             }
@@ -323,9 +220,6 @@ pub fn run(
             }
             if err >= 0.001 {
                 st.last_above_mm = Some(t);
-            }
-            if observers.is_empty() {
-                continue;
             }
             let sample = EdgeSample {
                 t_s: t,
@@ -340,29 +234,51 @@ pub fn run(
                 o.edge(e, &sample);
             }
         }
-        // Observers see the agents that commanded, in order, as if the failing one stopped the
-        // loop.
-        let commanded = fault.as_ref().map_or(nodes.len(), |(i, _)| *i);
-        if !observers.is_empty() {
-            for (i, n) in nodes.iter().enumerate().take(commanded) {
-                observe_agent(observers, i, t, n.agent.signals());
-            }
-        }
-        if let Some((i, fault)) = fault {
-            return Err(SimError::Agent {
+        for (i, n) in nodes.iter_mut().enumerate() {
+            n.command(t).map_err(|fault| SimError::Agent {
                 agent: scenario.agents[i].name.clone(),
                 fault,
-            });
-        }
-        for i in 0..nodes.len() {
-            hd += agent_stats.leader_j[i];
-            hd += agent_stats.storage_j[i];
+            })?;
+            hd += n.leader_potential_j;
+            let s = n.agent.signals();
+            hd += s.storage_j;
+            let st = &mut agent_stats[i];
+            let z = n.agent.z();
+            st.path += (z - st.last_z).norm();
+            st.last_z = z;
+            for (m, tau) in st.max_tau.iter_mut().enumerate() {
+                *tau = tau.max(s.tau[m].abs());
+            }
+            st.singular += u64::from(s.singular);
+            let sample = AgentSample {
+                t_s: t,
+                q: &s.q[..s.n],
+                q_dot: &s.q_dot[..s.n],
+                z: &s.z,
+                z_dot: &s.z_dot,
+                r: &s.y,
+                tau: &s.tau[..s.m],
+                tau_c: &s.coop,
+                energy_j: s.energy_j,
+                storage_j: s.storage_j,
+                outline: &s.outline[..s.outline_len],
+                singular: s.singular,
+            };
+            for o in observers.iter_mut() {
+                o.agent(i, &sample);
+            }
         }
         if scenario.method == Method::IdaPbc {
             if let Some(prev) = hd_prev {
                 hd_max_increase = hd_max_increase.max(hd - prev);
             }
             hd_prev = Some(hd);
+        }
+        if k == steps {
+            break;
+        }
+        for n in nodes.iter_mut() {
+            n.agent.advance(ts, scenario.substeps);
         }
         progress.tick(k, wall.elapsed().as_secs_f64());
     }
@@ -391,9 +307,9 @@ pub fn run(
                     method: a.method().to_string(),
                     z_final: s.z,
                     q_final: s.q[..s.n].to_vec(),
-                    path_length_m: agent_stats.path_m[i],
-                    max_abs_tau: agent_stats.max_tau(i).to_vec(),
-                    singular_steps: agent_stats.singular[i],
+                    path_length_m: agent_stats[i].path,
+                    max_abs_tau: agent_stats[i].max_tau.clone(),
+                    singular_steps: agent_stats[i].singular,
                 }
             })
             .collect(),
