@@ -70,7 +70,7 @@ def cyclictest(path):
     over = sum(c for b, c in hist.items() if b >= 1000)
     return total, over, [q(0.5), q(0.99), q(0.999), mx]
 
-print(f"| agents | cycles per agent | misses per agent: median / max (total) | miss rate | "
+print(f"| agents | cycles per agent (skipped) | misses per agent: median / max (total) | miss rate | "
       f"wake-up p50 / p99 / p99.9 / max (us), median agent | worst agent p99.9 / max (us) | "
       f"cyclictest p50 / p99 / p99.9 / max (us) | cyclictest > 1 ms (rate) |")
 print("|---|---|---|---|---|---|---|---|")
@@ -87,6 +87,7 @@ for n in counts:
     agents = r["agents"]
     cycles = [a["cycles"] for a in agents]
     misses = [a["deadline_misses"] for a in agents]
+    skipped = [a["skipped"] for a in agents]
     wake = [a["wake_latency_ns"] for a in agents if a["wake_latency_ns"]]
     us = lambda ns: f"{ns / 1000:.0f}"
     # wake_latency_ns: p50, p90, p99, p99.9, p99.99, max
@@ -94,7 +95,7 @@ for n in counts:
     worst = [max(w[i] for w in wake) for i in (3, 5)]
     rate = sum(misses) / max(1, sum(cycles))
     fail = f" (failure: {r['failure']})" if r.get("failure") else ""
-    print(f"| {n} | {st.median(cycles):.0f} | {st.median(misses):.0f} / {max(misses)} ({sum(misses)}) | "
+    print(f"| {n} | {st.median(cycles):.0f} ({st.median(skipped):.0f}) | {st.median(misses):.0f} / {max(misses)} ({sum(misses)}) | "
           f"{rate:.1e} | {' / '.join(us(v) for v in med)} | {' / '.join(us(v) for v in worst)} | "
           f"{ct_cell} | {ct_rate} |{fail}")
 PY

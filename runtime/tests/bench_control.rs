@@ -59,7 +59,8 @@ fn the_json_report_has_its_stable_fields() {
     assert_eq!(v["settings"]["iterations"], 20);
     assert_eq!(v["settings"]["batch"], 2);
     assert_eq!(v["baseline"], control::BASELINE);
-    assert!(v["machine"].is_object());
+    assert!(v["machine"].is_object() && v["rt"].is_object());
+    assert!(v["settings"]["cpu"].is_null() && v["settings"]["fifo_priority"].is_null());
     let kernels = v["kernels"].as_array().unwrap();
     assert_eq!(kernels.len(), control::kernels().len());
     assert_eq!(kernels[0]["name"], control::BASELINE);

@@ -24,7 +24,7 @@ use coop_agents::models::{Placed, PlanarArm, PointMass, Uav, UavCoordinates};
 use coop_agents::plant::{rk4, PlantState};
 use coop_agents::{Matrix, Vector};
 
-use crate::rt::{LatencySnapshot, LatencySummary, MachineFacts};
+use crate::rt::{self, LatencySnapshot, LatencySummary, MachineFacts, RtReport, RtRequest};
 
 use super::error::BenchError;
 use super::output;
@@ -38,6 +38,13 @@ pub struct ControlArgs {
     /// Consecutive calls timed together per sample (>= 1).
     #[arg(long, default_value_t = 16)]
     pub batch: u64,
+    /// Pin the measuring thread to this CPU.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// Run at SCHED_FIFO with this priority (with mlockall), so that other tasks do not preempt
+    /// a batch; default SCHED_OTHER (tails then include the scheduler's 4 ms time slices).
+    #[arg(long)]
+    pub fifo: Option<i32>,
     /// Run only the kernels whose name contains this text (the baseline always runs).
     #[arg(long)]
     pub filter: Option<String>,
@@ -51,6 +58,8 @@ pub struct ControlArgs {
 pub struct ControlSettings {
     pub iterations: u64,
     pub batch: u64,
+    pub cpu: Option<usize>,
+    pub fifo_priority: Option<i32>,
 }
 
 /// One kernel's result.
@@ -74,6 +83,8 @@ pub struct ControlReport {
     pub schema: String,
     pub settings: ControlSettings,
     pub machine: MachineFacts,
+    /// What real-time setup took effect.
+    pub rt: RtReport,
     /// Name of the baseline kernel (also the first entry of `kernels`).
     pub baseline: String,
     pub kernels: Vec<KernelResult>,
@@ -388,12 +399,14 @@ pub fn report(
     snapshots: &[LatencySnapshot],
     settings: ControlSettings,
     machine: MachineFacts,
+    rt: RtReport,
 ) -> ControlReport {
     let base = snapshots[0].summary();
     ControlReport {
         schema: CONTROL_SCHEMA.to_string(),
         settings,
         machine,
+        rt,
         baseline: kernels[0].name.to_string(),
         kernels: kernels
             .iter()
@@ -439,15 +452,39 @@ pub fn run(args: &ControlArgs) -> Result<ControlReport, BenchError> {
         args.iterations,
         args.batch
     );
+    let session = (args.cpu.is_some() || args.fifo.is_some()).then(|| {
+        rt::apply(&RtRequest {
+            cpu: args.cpu,
+            fifo_priority: args.fifo,
+            lock_memory: args.fifo.is_some(),
+            pm_qos_zero: false,
+            timer_slack_ns: None,
+        })
+    });
     let snapshots = measure(&mut kernels, args.iterations, args.batch);
+    // Back to SCHED_OTHER before printing and writing files.
+    let rt_report = match session {
+        Some(s) => {
+            if args.fifo.is_some() {
+                // SAFETY: plain libc call on the calling thread with a valid param struct.
+                let param = libc::sched_param { sched_priority: 0 };
+                unsafe { libc::sched_setscheduler(0, libc::SCHED_OTHER, &param) };
+            }
+            s.report
+        }
+        None => RtReport::default(),
+    };
     let report = report(
         &kernels,
         &snapshots,
         ControlSettings {
             iterations: args.iterations,
             batch: args.batch,
+            cpu: args.cpu,
+            fifo_priority: args.fifo,
         },
         machine,
+        rt_report,
     );
     print_report(&report);
     if let Some(path) = &args.json {
