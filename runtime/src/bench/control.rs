@@ -176,7 +176,7 @@ pub fn kernels() -> Vec<Kernel> {
         xi: 1.0,
         subtask: NoSubtask,
     }));
-    let a = arm.clone();
+    let a = arm;
     out.push(Kernel::new(
         "r-pbc-thm4/planar-arm-3",
         "r-PBC Theorem 4 (null-space damping), 3-link arm: prepare + torque",
@@ -189,7 +189,7 @@ pub fn kernels() -> Vec<Kernel> {
         },
     ));
     let thm3 = rpbc::<NoSubtask>(None);
-    let a = arm.clone();
+    let a = arm;
     out.push(Kernel::new(
         "r-pbc-thm3/planar-arm-3",
         "r-PBC Theorem 3, 3-link arm: prepare + torque",
@@ -202,7 +202,7 @@ pub fn kernels() -> Vec<Kernel> {
         },
     ));
     let ida = IdaPbc::new(GravityCompensation::<3>::new(Vector::repeat(5.0)));
-    let a = arm.clone();
+    let a = arm;
     out.push(Kernel::new(
         "ida-pbc/planar-arm-3",
         "IDA-PBC gravity compensation, 3-link arm: prepare + torque",
@@ -271,7 +271,7 @@ pub fn kernels() -> Vec<Kernel> {
         },
     ));
     let x = PlantState::from_velocity(&arm, q, q_dot);
-    let a = arm.clone();
+    let a = arm;
     out.push(Kernel::new(
         "plant-rk4x2/planar-arm-3",
         "plant: RK4 x2 substeps over 1 ms, 3-link arm",
