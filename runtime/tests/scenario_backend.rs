@@ -145,3 +145,25 @@ leader = {{ b = [1.0, 1.0], z_star = [0.3, 0.0] }}
         assert!(e.contains(want), "{e}");
     }
 }
+
+#[test]
+fn an_agent_period_is_a_whole_multiple_of_the_control_period() {
+    let s = parse("good.toml", &file("period_s = 0.01"), "good").unwrap();
+    assert_eq!((s.agents[0].every, s.agents[1].every), (10, 1));
+    for (bad, want) in [
+        ("period_s = 0.0015", "agents[0].period_s = 0.0015"),
+        ("period_s = 0.0005", "agents[0].period_s = 0.0005"),
+        ("period_s = -0.01", "agents[0].period_s = -0.01"),
+    ] {
+        let e = error_of(bad);
+        assert!(e.contains(want), "{e}");
+    }
+    // 2 ms on one side, 3 ms on the other: no common network period.
+    let text =
+        file("period_s = 0.002").replacen("name = \"b\"\n", "name = \"b\"\nperiod_s = 0.003\n", 1);
+    let e = parse("bad.toml", &text, "bad").unwrap_err().to_string();
+    assert!(
+        e.contains("edges[0]") && e.contains("whole multiple"),
+        "{e}"
+    );
+}

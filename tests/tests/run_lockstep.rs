@@ -90,3 +90,11 @@ pub fn tempfile_dir(tag: &str) -> std::path::PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// Two rates on one edge: the Panda at 1 kHz, the Elisa-3 at 100 Hz (`period_s = 0.01`), the
+/// r-PBC network at the slower rate through the energy-preserving rate transition, with the
+/// paper's delay and loss. The processes give the simulator's results to the bit.
+#[test]
+fn lockstep_multirate_run_equals_sim_to_the_bit() {
+    same_as_sim(&scenario("paper-e3-delay-loss.toml"), "multirate");
+}

@@ -4,8 +4,13 @@
 //! service per incoming link, leave on one tx service per outgoing link, and every step's output
 //! goes to the recorder.
 //!
-//! The plant is the simulated one behind the `sim::agent::Agent` trait (integrated in step with
-//! this process's clock); a hardware backend takes its place behind the same Node.
+//! The robot is the scenario's `backend` of the agent behind the `sim::agent::Agent` trait: the
+//! simulated plant (integrated in step with this process's clock), a Panda over FCI (whose 1 kHz
+//! state stream then paces the loop) or an Elisa-3 on the radio base station.
+//!
+//! An agent with a longer period than the scenario's (`period_s`, e.g. an Elisa-3 at 100 Hz)
+//! still wakes every control period: its `Node` acts on its own steps only and holds everything
+//! in between, exactly as in `coop sim`, which keeps lock-step runs bit-identical.
 
 use super::control::{Control, Mode};
 use super::timing::{self, AgentStages};
@@ -77,7 +82,7 @@ impl AgentProcess {
         }
         let out = svc.out_sender(node_t, &name)?;
         // The simulator measures once before its loop (for the path length); so do we.
-        node.measure()
+        node.measure(0)
             .map_err(|f| anyhow!("agent {}: {f}", sc.agents[index].name))?;
         let last_z = node.agent.z();
         let ends = node.ends.len();
@@ -121,7 +126,7 @@ impl AgentProcess {
         self.next_k = k + 1;
         let t0 = self.stamp();
         self.node
-            .measure()
+            .measure(k)
             .map_err(|fault| anyhow!("agent {}: {fault}", self.name))?;
         let z_edge = self.node.agent.z();
         let t1 = self.stamp();
@@ -171,7 +176,7 @@ impl AgentProcess {
         }
         let t3 = self.stamp();
         self.node
-            .command(t)
+            .command(k, t)
             .map_err(|fault| anyhow!("agent {}: {fault}", self.name))?;
         let t4 = self.stamp();
         let s = self.node.agent.signals();

@@ -84,7 +84,7 @@ pub fn agent(scenario: &Scenario, index: usize) -> anyhow::Result<Box<dyn Agent>
             let station = Station::start(StationConfig::new(&[addr]), transport)
                 .context("starting the Elisa-3 base station")?;
             let mut config = Elisa3Config::new(addr);
-            config.control_period_s = scenario.period_s;
+            config.control_period_s = scenario.period_s * spec.every as f64;
             config.odometry_origin = Pose2 {
                 x_m: origin[0],
                 y_m: origin[1],

@@ -104,6 +104,9 @@ pub struct RawAgent {
     pub leader: Option<RawLeader>,
     /// The robot `coop run` drives; default the simulated plant. `coop sim` always simulates.
     pub backend: Option<RawBackend>,
+    /// This agent's control period (s), a whole multiple of `control.period_s` (default: that
+    /// period), e.g. 0.01 for an Elisa-3 at 100 Hz beside a Panda at 1 kHz.
+    pub period_s: Option<SF64>,
     /// `coop run`, real time: `"never"` (default) or `"on-failure"`: start the agent's process
     /// again when it dies; it rejoins the run at its current step.
     pub restart: Option<Spanned<String>>,

@@ -184,6 +184,9 @@ pub struct AgentSpec {
     pub backend: BackendSpec,
     /// `coop run`: start the agent's process again when it dies (`restart = "on-failure"`).
     pub restart_on_failure: bool,
+    /// Control periods (`control.period_s`) per step of this agent: its period is
+    /// `every * control.period_s` (`period_s` in the file).
+    pub every: u64,
     pub q0: Vec<f64>,
     pub q_dot0: Vec<f64>,
     pub ida: Option<IdaSpec>,
@@ -399,7 +402,22 @@ impl Check<'_> {
         // Name -> index: uniqueness and edge lookups in O(1) each, not a scan per agent or edge.
         let mut index: HashMap<String, usize> = HashMap::with_capacity(raw.agents.len());
         for (i, a) in raw.agents.iter().enumerate() {
-            let spec = self.agent(a, i, method)?;
+            let mut spec = self.agent(a, i, method)?;
+            if let Some(p) = &a.period_s {
+                let field = format!("agents[{i}].period_s");
+                let own = self.positive(p, &field)?;
+                let ratio = own / period_s;
+                let every = ratio.round();
+                if every < 1.0 || (ratio - every).abs() > 1e-9 * ratio || every > 1e6 {
+                    return self.err(
+                        p.span(),
+                        &field,
+                        own,
+                        format!("must be a whole multiple of control.period_s = {period_s} s"),
+                    );
+                }
+                spec.every = every as u64;
+            }
             if let Some(first) = index.get(&spec.name) {
                 return self.err(
                     a.name.span(),
@@ -416,6 +434,21 @@ impl Check<'_> {
         let mut pairs: HashMap<(usize, usize), usize> = HashMap::with_capacity(raw.edges.len());
         for (k, e) in raw.edges.iter().enumerate() {
             let edge = self.edge(e, k, &agents, &index)?;
+            // The network runs at the slower side's period: the faster side sends one packet
+            // per block of its steps (rate transition), so one period must divide the other.
+            let (ea, eb) = (agents[edge.a].every, agents[edge.b].every);
+            if ea.max(eb) % ea.min(eb) != 0 {
+                return self.err(
+                    e.a.span(),
+                    &format!("edges[{k}]"),
+                    format!("{} - {}", e.a.get_ref(), e.b.get_ref()),
+                    format!(
+                        "joins agents with periods {} s and {} s: one must be a whole multiple of the other",
+                        ea as f64 * period_s,
+                        eb as f64 * period_s
+                    ),
+                );
+            }
             if let Some(first) = pairs.insert((edge.a, edge.b), k) {
                 return self.err(
                     e.a.span(),
@@ -812,6 +845,7 @@ impl Check<'_> {
             model,
             backend,
             restart_on_failure,
+            every: 1,
             q0,
             q_dot0,
             ida,

@@ -21,7 +21,7 @@ pub fn agents(scenario: &Scenario) -> Vec<Box<dyn Agent>> {
 }
 
 fn agent(spec: &AgentSpec, scenario: &Scenario) -> Box<dyn Agent> {
-    let clock = (scenario.period_s, scenario.substeps);
+    let clock = (scenario.period_s * spec.every as f64, scenario.substeps);
     match &spec.model {
         ModelSpec::PlanarArm {
             links,
@@ -120,7 +120,7 @@ impl<'a, const N: usize> Simulated<'a, N> {
     pub fn of(spec: &'a AgentSpec, scenario: &Scenario, limits: Option<TorqueLimits<N>>) -> Self {
         Simulated {
             spec,
-            period_s: scenario.period_s,
+            period_s: scenario.period_s * spec.every as f64,
             substeps: scenario.substeps,
             limits,
         }

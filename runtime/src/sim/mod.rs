@@ -162,7 +162,7 @@ pub fn run(
     };
     let mut agent_stats: Vec<AgentStats> = Vec::with_capacity(nodes.len());
     for (i, n) in nodes.iter_mut().enumerate() {
-        n.measure().map_err(fault(i))?;
+        n.measure(0).map_err(fault(i))?;
         agent_stats.push(AgentStats {
             path: 0.0,
             last_z: n.agent.z(),
@@ -187,7 +187,7 @@ pub fn run(
     for k in 0..=steps {
         let t = k as f64 * ts;
         for (i, n) in nodes.iter_mut().enumerate() {
-            n.measure().map_err(fault(i))?;
+            n.measure(k).map_err(fault(i))?;
         }
         for (e, spec) in scenario.edges.iter().enumerate() {
             let ends = [spec.a, spec.b];
@@ -240,7 +240,7 @@ pub fn run(
             }
         }
         for (i, n) in nodes.iter_mut().enumerate() {
-            n.command(t).map_err(|fault| SimError::Agent {
+            n.command(k, t).map_err(|fault| SimError::Agent {
                 agent: scenario.agents[i].name.clone(),
                 fault,
             })?;

@@ -88,6 +88,11 @@ impl End {
                     .map_or(1.0, |r| r.lambda);
                 let s = Side::of(me, other);
                 let receiver = &scenario.network.receiver;
+                // Each side at its own period; the network at the slower one's (a block of
+                // `n` steps of the faster side per packet, energy-preserving, algorithms.md 2.3).
+                let every = [scenario.agents[spec.a].every, scenario.agents[spec.b].every];
+                let own = every[slot];
+                let steps_per_packet = (every[0].max(every[1]) / own) as u32;
                 let side = RpbcEdgeSide::new(
                     s,
                     me,
@@ -95,10 +100,16 @@ impl End {
                     st,
                     potential,
                     s.r_star(lambda, &z_star),
-                    scenario.period_s,
+                    scenario.period_s * own as f64,
                     receiver.reconstruction,
                 )
                 .map_err(|e| fail(e.to_string()))?;
+                let side = if steps_per_packet > 1 {
+                    side.with_rate_transition(steps_per_packet)
+                        .map_err(|e| fail(e.to_string()))?
+                } else {
+                    side
+                };
                 EndSide::Rpbc(side.with_receiver_config(receiver))
             }
             Method::IdaPbc => EndSide::Ida(
@@ -173,6 +184,9 @@ pub struct Node {
     pub ends: Vec<End>,
     pub leader: Option<Leader>,
     pub method: Method,
+    /// Control periods per step of this agent (1: every step; 10: an Elisa-3 at 100 Hz
+    /// beside a 1 kHz Panda). Between its steps the node holds everything (zero-order hold).
+    pub every: u64,
     output: V2,
     coop: V2,
     /// Leader potential 1/2 |z - z*|_B^2 this step (IDA-PBC), J.
@@ -206,14 +220,24 @@ impl Node {
             ends,
             leader,
             method: scenario.method,
+            every: spec.every.max(1),
             output: V2::zeros(),
             coop: V2::zeros(),
             leader_potential_j: 0.0,
         })
     }
 
-    /// Step 1: measure; returns the output sent to neighbours (r or z).
-    pub fn measure(&mut self) -> Result<V2, AgentFault> {
+    /// Whether control step `k` (of the scenario's period) is one of this agent's steps.
+    pub fn acts_at(&self, k: u64) -> bool {
+        k % self.every == 0
+    }
+
+    /// Step 1 at control step `k`: measure; returns the output sent to neighbours (r or z).
+    /// Between the agent's own steps: the held output, nothing measured.
+    pub fn measure(&mut self, k: u64) -> Result<V2, AgentFault> {
+        if !self.acts_at(k) {
+            return Ok(self.output);
+        }
         self.output = self.agent.measure()?;
         self.coop = V2::zeros();
         Ok(self.output)
@@ -239,6 +263,11 @@ impl Node {
         t_s: f64,
         mut on_end: impl FnMut(&End, &EndTick, Option<&WavePacket>),
     ) {
+        if !self.acts_at(k) {
+            return;
+        }
+        // The edge ends count the agent's own steps.
+        let k = k / self.every;
         let y = self.output;
         for end in self.ends.iter_mut() {
             let (tick, packet) = end.step(k, t_s, &y);
@@ -258,8 +287,11 @@ impl Node {
         }
     }
 
-    /// Step 4: compute and hold the input.
-    pub fn command(&mut self, t_s: f64) -> Result<(), AgentFault> {
+    /// Step 4 at control step `k`: compute and hold the input (on the agent's own steps).
+    pub fn command(&mut self, k: u64, t_s: f64) -> Result<(), AgentFault> {
+        if !self.acts_at(k) {
+            return Ok(());
+        }
         let coop = self.coop;
         self.agent.command(&coop, t_s)
     }
