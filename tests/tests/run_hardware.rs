@@ -4,7 +4,7 @@
 //! (`coop emulate elisa3`, the 64-byte USB packets over a socket) with coop's station code:
 //! the same adapter code that drives the real robots.
 //!
-//! E2 (leaderless pair, r-PBC) for 3 s: the formation error (0.30 m at the start) falls below
+//! E2 (leaderless pair, r-PBC; the Elisa-3 at 100 Hz as in the paper) for 3 s: the formation error (0.30 m at the start) falls below
 //! half of it (the simulator reaches 0.077 m at 3 s; the emulated Elisa-3 drives quantised wheel
 //! speeds from noisy odometry over 4 ms radio exchanges, so the bound is loose), the Panda's
 //! torques stay finite, every cycle of both agents ran, and no channel created energy.
@@ -142,8 +142,14 @@ fn e2_runs_on_the_fci_and_radio_emulators() {
             "{a}"
         );
     }
-    for a in s["run"]["agents"].as_array().unwrap() {
-        assert!(a["cycles"].as_u64().unwrap() >= 2000, "{a}");
+    // 3 s: the Panda's loop at 1 kHz (paced by its FCI stream), the Elisa-3's at 100 Hz.
+    for (a, least) in s["run"]["agents"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip([2000, 200])
+    {
+        assert!(a["cycles"].as_u64().unwrap() >= least, "{a}");
     }
     let ch = s["energy"]["channel_min_j"].as_f64().unwrap();
     assert!(ch >= -1e-9, "a channel created energy: {ch} J");

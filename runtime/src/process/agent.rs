@@ -9,8 +9,10 @@
 //! state stream then paces the loop) or an Elisa-3 on the radio base station.
 //!
 //! An agent with a longer period than the scenario's (`period_s`, e.g. an Elisa-3 at 100 Hz)
-//! still wakes every control period: its `Node` acts on its own steps only and holds everything
-//! in between, exactly as in `coop sim`, which keeps lock-step runs bit-identical.
+//! sleeps to its own period in real time, at the control steps `k = every * k_own`; its plant
+//! moves on through the steps in between with the held input. In lock-step it is ticked every
+//! control step and its `Node` acts on its own steps only, holding everything in between,
+//! exactly as in `coop sim` (bit-identical).
 
 use super::control::{Control, Mode};
 use super::timing::{self, AgentStages};
@@ -295,7 +297,10 @@ fn drive(
             // The Panda's 1 kHz stream paces its loop (its read waits for the next state);
             // every other agent sleeps to its own grid.
             let paced_by_robot = matches!(me.node.agent.clock(), ClockSource::Backend { .. });
-            let period_ns = (me.ts * 1e9).round() as u64;
+            // The agent's own period: `every` control periods (an Elisa-3 at 100 Hz sleeps
+            // 10 ms); its steps are the control steps k = every * k_own.
+            let every = me.node.every;
+            let period_ns = (me.ts * every as f64 * 1e9).round() as u64;
             // A process (re)started after the shared start joins the grid at the next point:
             // a restarted agent rejoins with a fresh plant at the run's current step.
             let now = MonotonicClock::read();
@@ -304,7 +309,7 @@ fn drive(
             } else {
                 0
             };
-            me.next_k = k0;
+            me.next_k = k0 * every;
             let mut clock = PeriodicClock::starting_at(
                 MonotonicClock,
                 Duration::from_nanos(period_ns),
@@ -343,7 +348,7 @@ fn drive(
                 } else {
                     clock.wait()
                 };
-                let k = (k0 + tick.index - 1).min(me.steps);
+                let k = ((k0 + tick.index - 1) * every).min(me.steps);
                 me.stages.wake.record(tick.latency_ns);
                 me.timing.cycles += 1;
                 me.timing.wake_latency_ns = tick.latency_ns;

@@ -116,6 +116,17 @@ fn timing_json(s: &AgentOut) -> String {
 impl Aggregate {
     /// One step of every agent: edges first, then agents, exactly as `sim::run` feeds observers.
     fn round(&mut self, k: u64, samples: &[Option<AgentOut>]) {
+        // An agent with a longer period publishes (in real time) only on its own steps; in
+        // between it holds everything, as its node does in `coop sim`: use its last sample.
+        let held: Vec<Option<AgentOut>> = samples
+            .iter()
+            .enumerate()
+            .map(|(i, s)| match s {
+                None if k % self.sc.agents[i].every.max(1) != 0 => self.last[i],
+                other => *other,
+            })
+            .collect();
+        let samples = &held[..];
         let ts = self.sc.period_s;
         let t = k as f64 * ts;
         let mut hd = 0.0;
