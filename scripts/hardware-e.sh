@@ -2,12 +2,15 @@
 # Section 7's experiments E1-E3 through `coop run` on the robots' wire protocols: the Panda
 # agent drives `coop emulate panda` (FCI v5 over TCP/UDP, 1 kHz) and the Elisa-3 agent drives
 # `coop emulate elisa3` (the base station's 64-byte USB packets over a socket), both methods.
-# Usage: scripts/hardware-e.sh [COOP_BINARY] [OUT_DIR]
+# Usage: [WATCHDOG_MS=50] scripts/hardware-e.sh [COOP_BINARY] [OUT_DIR]
+# (the Elisa-3 station's watchdog; this VM's occasional 40-60 ms stalls of every process trip
+# the default 50 ms at 100 Hz now and then, which stops the robot and fails that run)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 coop=${1:-target/release/coop}
 out=${2:-/tmp/coop-hardware-e}
 mkdir -p "$out"
+watchdog=${WATCHDOG_MS:-50}.0
 sock="$out/elisa3.sock"
 "$coop" emulate panda --port 0 --version 5 2>"$out/panda.log" &
 panda=$!
@@ -21,7 +24,7 @@ done
 addr=$(sed -n 's/.*listening on \([0-9.:]*\),.*/\1/p' "$out/panda.log")
 for e in paper-e1-leader paper-e2-leaderless paper-e3-delay-loss; do
   sed -e "0,/^name = \"panda\"$/s||name = \"panda\"\nbackend = { kind = \"panda-fci\", robot = \"$addr\", protocol = \"v5\" }|" \
-      -e "0,/^name = \"elisa3\"$/s||name = \"elisa3\"\nbackend = { kind = \"elisa3\", station = \"$sock\", address = 3533, origin = [-0.273, -0.3, 0.0] }|" \
+      -e "0,/^name = \"elisa3\"$/s||name = \"elisa3\"\nbackend = { kind = \"elisa3\", station = \"$sock\", address = 3533, origin = [-0.273, -0.3, 0.0], watchdog_ms = $watchdog }|" \
       "scenarios/$e.toml" > "$out/$e.toml"
   for m in r-pbc ida-pbc; do
     "$coop" run "$out/$e.toml" --method "$m" -q --summary "$out/$e-$m.json" || echo "$e $m: coop run failed"

@@ -52,7 +52,8 @@ fn default_is_the_simulated_plant_and_elisa3_settings_are_typed() {
         BackendSpec::Elisa3 {
             station: Some("/tmp/e.sock".into()),
             address: 3533,
-            origin: [0.1, -0.2, 1.5]
+            origin: [0.1, -0.2, 1.5],
+            watchdog_ms: 50.0,
         }
     );
     let s = parse(
@@ -96,6 +97,10 @@ fn bad_backends_are_refused_with_field_and_value() {
     );
     let e = error_of(r#"backend = { kind = "elisa3", address = 3, origin = [1.0] }"#);
     assert!(e.contains("agents[0].backend.origin"), "{e}");
+    let e = error_of(r#"backend = { kind = "elisa3", address = 3, watchdog_ms = 0.0 }"#);
+    assert!(e.contains("agents[0].backend.watchdog_ms = 0"), "{e}");
+    let e = error_of(r#"backend = { kind = "elisa3", address = 3, watchdog_ms = 60000.0 }"#);
+    assert!(e.contains("watchdog_ms = 60000"), "{e}");
     let e = error_of(r#"backend = { kind = "sim", colour = "red" }"#);
     assert!(e.contains("colour"), "{e}");
 }

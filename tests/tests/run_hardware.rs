@@ -8,6 +8,11 @@
 //! half of it (the simulator reaches 0.077 m at 3 s; the emulated Elisa-3 drives quantised wheel
 //! speeds from noisy odometry over 4 ms radio exchanges, so the bound is loose), the Panda's
 //! torques stay finite, every cycle of both agents ran, and no channel created energy.
+//!
+//! The radio watchdog is set to 250 ms here, not the default 50 ms: this shared VM stalls every
+//! process for 40-60 ms now and then (seen as simultaneous 60 ms gaps in both agents' MCAP
+//! timing), and at 100 Hz that trips a 50 ms watchdog, correctly but not what this test is about
+//! (`hal/tests/elisa3_station.rs` tests the watchdog itself).
 
 #[path = "support/run.rs"]
 mod support;
@@ -108,7 +113,7 @@ fn e2_runs_on_the_fci_and_radio_emulators() {
         .replacen(
             "name = \"elisa3\"\n",
             &format!(
-                "name = \"elisa3\"\nbackend = {{ kind = \"elisa3\", station = \"{}\", address = 3533, origin = [{x0}, {y0}, 0.0] }}\n",
+                "name = \"elisa3\"\nbackend = {{ kind = \"elisa3\", station = \"{}\", address = 3533, origin = [{x0}, {y0}, 0.0], watchdog_ms = 250.0 }}\n",
                 socket.display()
             ),
             1,

@@ -68,6 +68,7 @@ pub fn agent(scenario: &Scenario, index: usize) -> anyhow::Result<Box<dyn Agent>
                 station,
                 address,
                 origin,
+                watchdog_ms,
             },
             ModelSpec::PointMass { mass },
         ) => {
@@ -81,7 +82,10 @@ pub fn agent(scenario: &Scenario, index: usize) -> anyhow::Result<Box<dyn Agent>
                     })?)
                 }
             };
-            let station = Station::start(StationConfig::new(&[addr]), transport)
+            let mut station_config = StationConfig::new(&[addr]);
+            station_config.watchdog_timeout =
+                std::time::Duration::from_secs_f64(watchdog_ms * 1e-3);
+            let station = Station::start(station_config, transport)
                 .context("starting the Elisa-3 base station")?;
             let mut config = Elisa3Config::new(addr);
             config.control_period_s = scenario.period_s * spec.every as f64;

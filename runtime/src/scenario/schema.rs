@@ -127,6 +127,8 @@ pub struct RawBackend {
     pub station: Option<Spanned<String>>,
     pub address: Option<Spanned<i64>>,
     pub origin: Option<SVec>,
+    /// elisa3: controller or radio silence that stops the robot (ms), default 50.
+    pub watchdog_ms: Option<SF64>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -164,6 +164,8 @@ pub enum BackendSpec {
         station: Option<std::path::PathBuf>,
         address: u16,
         origin: [f64; 3],
+        /// Controller or radio silence that stops every robot of the station (ms).
+        watchdog_ms: f64,
     },
 }
 
@@ -992,10 +994,26 @@ impl Check<'_> {
                     }
                     None => [0.0; 3],
                 };
+                let watchdog_ms = match &b.watchdog_ms {
+                    Some(w) => {
+                        let ms = self.positive(w, &field("watchdog_ms"))?;
+                        if ms > 10_000.0 {
+                            return self.err(
+                                w.span(),
+                                &field("watchdog_ms"),
+                                ms,
+                                "must be at most 10000 ms: a robot must stop when its controller is gone",
+                            );
+                        }
+                        ms
+                    }
+                    None => 50.0,
+                };
                 Ok(BackendSpec::Elisa3 {
                     station,
                     address: a as u16,
                     origin,
+                    watchdog_ms,
                 })
             }
             other => self.err(
