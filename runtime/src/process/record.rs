@@ -126,6 +126,7 @@ impl Aggregate {
                 other => *other,
             })
             .collect();
+        let original = samples;
         let samples = &held[..];
         let ts = self.sc.period_s;
         let t = k as f64 * ts;
@@ -198,11 +199,17 @@ impl Aggregate {
                         singular: s.singular != 0,
                     },
                 );
-                if let Some(ch) = self.timing.get(i) {
+                // Timing only for cycles that ran (not for a held sample).
+                if let (Some(ch), Some(_)) = (self.timing.get(i), &original[i]) {
                     rec.write_json(*ch, t, timing_json(s).as_bytes());
                 }
             }
             let r = &mut self.reports[i];
+            if original[i].is_none() {
+                // Held between a slower agent's steps: nothing new to report.
+                self.last[i] = Some(*s);
+                continue;
+            }
             r.samples += 1;
             r.last_sample_s = Some(t);
             if r.silent_since_s.is_none() && s.end[..s.ends as usize].iter().any(|x| x.silent != 0)
