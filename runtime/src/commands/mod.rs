@@ -18,6 +18,28 @@ impl From<crate::scenario::ScenarioError> for Failure {
     }
 }
 
+/// The scenario at `path`, with `--method` applied when given, and `--duration` checked: what
+/// `coop sim`, `coop run` and every child process of a run start from.
+pub fn load_scenario(
+    path: &std::path::Path,
+    method: Option<&str>,
+    duration: Option<f64>,
+) -> Result<crate::scenario::Scenario, Failure> {
+    let mut scenario = crate::scenario::load(path)?;
+    if let Some(m) = method {
+        scenario = crate::scenario::validate::with_method(scenario, m)
+            .map_err(|e| Failure::BadInput(anyhow::anyhow!("--method {m}: {e}")))?;
+    }
+    if let Some(d) = duration {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(Failure::BadInput(anyhow::anyhow!(
+                "--duration {d}: must be a positive number of seconds"
+            )));
+        }
+    }
+    Ok(scenario)
+}
+
 impl From<anyhow::Error> for Failure {
     fn from(e: anyhow::Error) -> Self {
         Failure::Runtime(e)

@@ -5,7 +5,6 @@ use super::Failure;
 use crate::process::control::{child_signals, Control, Mode};
 use crate::process::launch::{self, LaunchOptions, Restart};
 use crate::process::{agent, netem, record};
-use crate::scenario;
 use crate::transport::RunId;
 use anyhow::Context;
 use std::path::PathBuf;
@@ -98,11 +97,7 @@ pub struct RecordArgs {
 
 fn control(c: &ChildArgs) -> Result<Control, Failure> {
     child_signals();
-    let mut sc = scenario::load(&c.scenario)?;
-    if let Some(m) = &c.method {
-        sc = scenario::validate::with_method(sc, m)
-            .map_err(|e| Failure::BadInput(anyhow::anyhow!("--method {m}: {e}")))?;
-    }
+    let sc = super::load_scenario(&c.scenario, c.method.as_deref(), c.duration)?;
     let run = RunId::new(&c.run_id).map_err(|e| Failure::BadInput(e.into()))?;
     let mode = if c.lockstep {
         Mode::LockStep
@@ -128,18 +123,7 @@ pub fn record(a: RecordArgs) -> Result<(), Failure> {
 }
 
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
-    let mut scenario = scenario::load(&args.scenario)?;
-    if let Some(m) = &args.method {
-        scenario = scenario::validate::with_method(scenario, m)
-            .map_err(|e| Failure::BadInput(anyhow::anyhow!("--method {m}: {e}")))?;
-    }
-    if let Some(d) = args.duration {
-        if !(d.is_finite() && d > 0.0) {
-            return Err(Failure::BadInput(anyhow::anyhow!(
-                "--duration {d}: must be a positive number of seconds"
-            )));
-        }
-    }
+    let scenario = super::load_scenario(&args.scenario, args.method.as_deref(), args.duration)?;
     let opts = LaunchOptions {
         scenario_path: args.scenario.clone(),
         mode: if args.lockstep {

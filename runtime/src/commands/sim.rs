@@ -4,7 +4,6 @@ use super::Failure;
 use crate::observe::RunObserver;
 use crate::plot::PlotRecorder;
 use crate::record::McapRecorder;
-use crate::scenario;
 use crate::sim::{self, SimOptions};
 use anyhow::Context;
 use std::path::PathBuf;
@@ -35,18 +34,7 @@ pub struct SimArgs {
 }
 
 pub fn run(args: &SimArgs) -> Result<(), Failure> {
-    let mut scenario = scenario::load(&args.scenario)?;
-    if let Some(m) = &args.method {
-        scenario = scenario::validate::with_method(scenario, m)
-            .map_err(|e| Failure::BadInput(anyhow::anyhow!("--method {m}: {e}")))?;
-    }
-    if let Some(d) = args.duration {
-        if !(d.is_finite() && d > 0.0) {
-            return Err(Failure::BadInput(anyhow::anyhow!(
-                "--duration {d}: must be a positive number of seconds"
-            )));
-        }
-    }
+    let scenario = super::load_scenario(&args.scenario, args.method.as_deref(), args.duration)?;
     let duration = args.duration.unwrap_or(scenario.duration_s);
     let mut recorder = match &args.record {
         Some(path) => Some(

@@ -523,43 +523,27 @@ pub fn run(
     Ok((summary, l.failure.clone()))
 }
 
-/// Each directed link's ledger, as `coop sim` makes it: the link's counters (`links[e][d]`,
-/// d = 0 is a -> b) merged with its receiver's end (the last sample the recorder saw).
+/// Each directed link's ledger, as `coop sim` makes it: the emulator's link counters
+/// (`links[e][d]`, d = 0 is a -> b) with its receiver's end (the last sample the recorder saw).
 fn link_ledger(
     scenario: &crate::scenario::Scenario,
     links: &[[coop_network::LinkStats; 2]],
     agents: &[super::record::AgentRunReport],
 ) -> Vec<crate::sim::summary::LinkSummary> {
-    let mut out = Vec::new();
-    for (e, (spec, pair)) in scenario.edges.iter().zip(links).enumerate() {
-        let ends = [spec.a, spec.b];
-        for d in 0..2 {
-            let (from, to) = (ends[d], ends[1 - d]);
-            let Some(end) = agents
-                .get(to)
-                .and_then(|a| a.ends.iter().find(|x| x.edge as usize == e))
-            else {
-                continue;
-            };
-            let receiver = coop_network::ReceiveStats {
+    crate::sim::summary::link_ledger(
+        scenario,
+        |e, d| links.get(e).map_or_else(Default::default, |pair| pair[d]),
+        |to, e| {
+            let end = agents.get(to)?.ends.iter().find(|x| x.edge as usize == e)?;
+            Some(coop_network::ReceiveStats {
                 packets_received: end.received,
                 packets_late: end.late,
                 packets_rejected: end.rejected,
                 energy_used_j: end.energy_used_j,
                 ..Default::default()
-            };
-            out.push(
-                coop_network::LinkLedger::from_parts(
-                    &scenario.agents[from].name,
-                    &scenario.agents[to].name,
-                    &pair[d],
-                    &receiver,
-                )
-                .into(),
-            );
-        }
-    }
-    out
+            })
+        },
+    )
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {

@@ -122,7 +122,7 @@ impl Aggregate {
             .iter()
             .enumerate()
             .map(|(i, s)| match s {
-                None if k % self.sc.agents[i].every.max(1) != 0 => self.last[i],
+                None if !k.is_multiple_of(self.sc.agents[i].every.max(1)) => self.last[i],
                 other => *other,
             })
             .collect();

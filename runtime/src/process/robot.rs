@@ -55,10 +55,7 @@ pub fn agent(scenario: &Scenario, index: usize) -> anyhow::Result<Box<dyn Agent>
         )
     })?;
     match (&spec.backend, &spec.model) {
-        (BackendSpec::Sim, _) => build::agents(scenario)
-            .into_iter()
-            .nth(index)
-            .ok_or_else(|| anyhow!("--index {index}: no such agent")),
+        (BackendSpec::Sim, _) => Ok(build::agent(spec, scenario)),
         (BackendSpec::PandaFci { robot, protocol }, ModelSpec::Panda { base, gaz }) => {
             let fci = PandaFci::new(*robot, *protocol, ConnectOptions::default());
             Ok(build::panda(spec, *base, *gaz, scenario, OnPanda(fci)))

@@ -322,17 +322,15 @@ where
                 q: self.q.iter().copied().collect(),
             });
         }
-        let sent = match self.robot_adds {
-            Some(adds) => step.tau - adds(&self.model, &self.q),
-            None => step.tau,
-        };
-        self.backend.write(&JointCommand { tau: sent })?;
+        // What the robot adds itself (gravity on the Panda), computed once per step.
+        let adds = self
+            .robot_adds
+            .map_or_else(Vector::<M>::zeros, |f| f(&self.model, &self.q));
+        self.backend.write(&JointCommand {
+            tau: step.tau - adds,
+        })?;
         // What the robot holds, after its limits, in the law's terms (with what it adds).
-        let held = match (self.backend.applied(), self.robot_adds) {
-            (Some(c), Some(adds)) => c.tau + adds(&self.model, &self.q),
-            (Some(c), None) => c.tau,
-            (None, _) => step.tau,
-        };
+        let held = self.backend.applied().map_or(step.tau, |c| c.tau + adds);
         let s = &mut self.signals;
         s.tau[..M].copy_from_slice(held.as_slice());
         s.coop = [coop[0], coop[1]];

@@ -20,7 +20,8 @@ pub fn agents(scenario: &Scenario) -> Vec<Box<dyn Agent>> {
     scenario.agents.iter().map(|a| agent(a, scenario)).collect()
 }
 
-fn agent(spec: &AgentSpec, scenario: &Scenario) -> Box<dyn Agent> {
+/// One agent of `scenario` on the simulated plant.
+pub fn agent(spec: &AgentSpec, scenario: &Scenario) -> Box<dyn Agent> {
     let clock = (scenario.period_s * spec.every as f64, scenario.substeps);
     match &spec.model {
         ModelSpec::PlanarArm {

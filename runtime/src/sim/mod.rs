@@ -14,7 +14,7 @@ pub mod summary;
 use crate::observe::{AgentMeta, AgentSample, EdgeMeta, EdgeSample, RunMeta, RunObserver};
 use crate::scenario::{Method, Scenario};
 use agent::V2;
-use coop_network::{ChannelLedger, Link, LinkLedger};
+use coop_network::{ChannelLedger, Link};
 use node::{EndTick, Node};
 use std::time::Instant;
 use summary::{AgentSummary, EdgeSummary, EnergySummary, LinkSummary, Summary};
@@ -398,21 +398,15 @@ impl Progress {
 
 /// The summary's `links`: each directed link's counters merged with its receiver's.
 fn link_summaries(scenario: &Scenario, links: &[[Link; 2]], nodes: &[Node]) -> Vec<LinkSummary> {
-    let mut out = Vec::with_capacity(2 * links.len());
-    for (e, spec) in scenario.edges.iter().enumerate() {
-        let ends = [spec.a, spec.b];
-        for dir in 0..2 {
-            let (from, to) = (ends[dir], ends[1 - dir]);
-            let Some(receiver) = nodes[to].ends.iter().find(|end| end.edge == e) else {
-                continue;
-            };
-            out.push(LinkSummary::from(LinkLedger::from_parts(
-                &scenario.agents[from].name,
-                &scenario.agents[to].name,
-                links[e][dir].stats(),
-                receiver.stats(),
-            )));
-        }
-    }
-    out
+    summary::link_ledger(
+        scenario,
+        |e, d| *links[e][d].stats(),
+        |to, e| {
+            nodes[to]
+                .ends
+                .iter()
+                .find(|end| end.edge == e)
+                .map(|end| *end.stats())
+        },
+    )
 }

@@ -229,7 +229,7 @@ impl Node {
 
     /// Whether control step `k` (of the scenario's period) is one of this agent's steps.
     pub fn acts_at(&self, k: u64) -> bool {
-        k % self.every == 0
+        k.is_multiple_of(self.every)
     }
 
     /// Step 1 at control step `k`: measure; returns the output sent to neighbours (r or z).

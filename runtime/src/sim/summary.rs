@@ -109,6 +109,34 @@ pub struct LinkSummary {
     pub energy_held_back_j: f64,
 }
 
+/// Each directed link's ledger, in edge order, a -> b then b -> a: the counters of edge `e`'s
+/// link in direction `d` (0: a -> b) from `link(e, d)`, merged with what its receiving agent's end
+/// saw, `receiver(to, e)`; a link whose receiver is unknown is left out. `coop sim` reads both
+/// from its own objects, `coop run` from the emulator's and the agents' reports.
+pub fn link_ledger(
+    scenario: &crate::scenario::Scenario,
+    link: impl Fn(usize, usize) -> coop_network::LinkStats,
+    receiver: impl Fn(usize, usize) -> Option<coop_network::ReceiveStats>,
+) -> Vec<LinkSummary> {
+    let mut out = Vec::with_capacity(2 * scenario.edges.len());
+    for (e, spec) in scenario.edges.iter().enumerate() {
+        let ends = [spec.a, spec.b];
+        for d in 0..2 {
+            let (from, to) = (ends[d], ends[1 - d]);
+            let Some(received) = receiver(to, e) else {
+                continue;
+            };
+            out.push(LinkSummary::from(coop_network::LinkLedger::from_parts(
+                &scenario.agents[from].name,
+                &scenario.agents[to].name,
+                &link(e, d),
+                &received,
+            )));
+        }
+    }
+    out
+}
+
 impl From<coop_network::LinkLedger> for LinkSummary {
     fn from(l: coop_network::LinkLedger) -> Self {
         Self {
