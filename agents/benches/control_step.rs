@@ -1,15 +1,18 @@
 //! One control step per law and model (prepare + torque), next to a baseline measured in the same
 //! run (a 3x3 matrix-vector product chain) so figures can be read as ratios on a noisy machine.
+//! The `-generic` entries run the same step on the planar arm's generic chain-point path
+//! (`GenericPlanarArm`), which the closed form replaced, for a before/after in one run.
 
 use coop_agents::laws::r_pbc::NullSpace;
 use coop_agents::laws::{
     ConstantInertia, GravityCompensation, IdaPbc, NoSubtask, RPbc, SingularityGuard, Theorem6Form,
     UavJ2, UavSolution,
 };
+use coop_agents::models::planar_arm::generic::GenericPlanarArm;
 use coop_agents::models::planar_arm::Link;
 use coop_agents::models::{PlanarArm, PointMass, Uav, UavCoordinates};
 use coop_agents::plant::{rk4, PlantState};
-use coop_agents::{Matrix, Vector};
+use coop_agents::{Matrix, MechanicalModel, Vector};
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 
@@ -59,6 +62,16 @@ fn bench(c: &mut Criterion) {
             )
         })
     });
+    let generic = GenericPlanarArm(arm);
+    g.bench_function("r-pbc-thm4/planar-arm-3-generic", |b| {
+        b.iter(|| {
+            rpbc.torque(
+                &rpbc.prepare(&generic, black_box(&q), black_box(&q_dot)),
+                &coop,
+                0.0,
+            )
+        })
+    });
     let rpbc3 = RPbc {
         null_space: None::<NullSpace<NoSubtask>>,
         ..rpbc
@@ -78,6 +91,15 @@ fn bench(c: &mut Criterion) {
             ida.torque(
                 &arm,
                 &ida.prepare(&arm, black_box(&q), black_box(&q_dot)),
+                &coop,
+            )
+        })
+    });
+    g.bench_function("ida-pbc/planar-arm-3-generic", |b| {
+        b.iter(|| {
+            ida.torque(
+                &generic,
+                &ida.prepare(&generic, black_box(&q), black_box(&q_dot)),
                 &coop,
             )
         })
@@ -127,6 +149,26 @@ fn bench(c: &mut Criterion) {
     let x = PlantState::from_velocity(&arm, q, q_dot);
     g.bench_function("plant-rk4x2/planar-arm-3", |b| {
         b.iter(|| rk4(&arm, black_box(&x), &q, 1e-3, 2))
+    });
+    let xg = PlantState::from_velocity(&generic, q, q_dot);
+    g.bench_function("plant-rk4x2/planar-arm-3-generic", |b| {
+        b.iter(|| rk4(&generic, black_box(&xg), &q, 1e-3, 2))
+    });
+    g.bench_function("terms/planar-arm-3", |b| {
+        b.iter(|| arm.terms(black_box(&q), black_box(&q_dot)))
+    });
+    g.bench_function("terms/planar-arm-3-generic", |b| {
+        b.iter(|| generic.terms(black_box(&q), black_box(&q_dot)))
+    });
+    // The three link angles' sines and cosines: the C library against coop_agents::trig.
+    g.bench_function("sin-cos-x3/libm", |b| {
+        b.iter(|| black_box(q).map(|x| x.sin_cos()))
+    });
+    g.bench_function("sin-cos-x3/trig", |b| {
+        b.iter(|| {
+            let x = black_box(q);
+            coop_agents::trig::sin_cos_n(&[x[0], x[1], x[2]])
+        })
     });
     g.finish();
 }

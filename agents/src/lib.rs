@@ -8,8 +8,10 @@
 //! `M` (inputs) and `L` (cooperative coordinates).
 
 pub mod laws;
+pub mod linalg;
 pub mod model;
 pub mod models;
 pub mod plant;
 pub mod potentials;
+pub mod trig;
 pub use model::{Matrix, MechanicalModel, ModelTerms, Vector};

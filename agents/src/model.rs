@@ -24,6 +24,8 @@ pub struct ModelTerms<const N: usize, const L: usize> {
     pub mass_dot: Matrix<N, N>,
     /// `dH/dq` at fixed momentum (eq. 1c).
     pub dh_dq: Vector<N>,
+    /// Its potential part `dV/dq` (the gravity torque `g(q)` of an arm).
+    pub dv_dq: Vector<N>,
     /// `z(q)`.
     pub z: Vector<L>,
     /// `J(q)` (eq. 2).
@@ -68,14 +70,15 @@ pub trait MechanicalModel<const N: usize, const M: usize, const L: usize> {
     /// Time derivative `dJ/dt = sum_k dJ/dq_k q_dot_k` along `q_dot`.
     fn jacobian_dot(&self, q: &Vector<N>, q_dot: &Vector<N>) -> Matrix<L, N>;
 
-    /// `M`, `dM/dt`, `dH/dq`, `z`, `J`, `dJ/dt` at once. The default asks each method in turn;
-    /// a model with a one-pass algorithm (the Panda's recursive dynamics) overrides it so that a
-    /// law's step walks the chain once instead of six times.
+    /// `M`, `dM/dt`, `dH/dq`, `dV/dq`, `z`, `J`, `dJ/dt` at once. The default asks each method in
+    /// turn; a model with a one-pass algorithm (the Panda's recursive dynamics, the planar arm's
+    /// closed form) overrides it so that a law's step walks the chain once instead of seven times.
     fn terms(&self, q: &Vector<N>, q_dot: &Vector<N>) -> ModelTerms<N, L> {
         ModelTerms {
             mass: self.mass_matrix(q),
             mass_dot: self.mass_matrix_dot(q, q_dot),
             dh_dq: self.hamiltonian_gradient(q, q_dot),
+            dv_dq: self.potential_gradient(q),
             z: self.end_effector(q),
             jac: self.jacobian(q),
             jac_dot: self.jacobian_dot(q, q_dot),
@@ -85,6 +88,25 @@ pub trait MechanicalModel<const N: usize, const M: usize, const L: usize> {
     /// `dH/dq` at fixed momentum: `dV/dq + kinetic_gradient` (eq. 1c).
     fn hamiltonian_gradient(&self, q: &Vector<N>, q_dot: &Vector<N>) -> Vector<N> {
         self.potential_gradient(q) + self.kinetic_gradient(q, q_dot)
+    }
+
+    /// Velocity `q_dot = M^-1 p` from the momenta (eq. 1). Where `M` does not factor (a broken
+    /// model; `M > 0` is the contract) it is `p` itself. The default factors
+    /// [`Self::mass_matrix`] (Cholesky).
+    fn velocity(&self, q: &Vector<N>, p: &Vector<N>) -> Vector<N> {
+        self.mass_matrix(q)
+            .cholesky()
+            .map(|c| c.solve(p))
+            .unwrap_or(*p)
+    }
+
+    /// The right-hand side of eq. 1a at `(q, p)` but the input: `(q_dot, dH/dq)` with `q_dot` of
+    /// [`Self::velocity`] and `dH/dq` at fixed `p`. The default asks the two methods in turn; a
+    /// model that shares work between them (the planar arm's one trigonometric pass) overrides
+    /// it. The plant integrator calls it at every RK4 stage.
+    fn velocity_and_gradient(&self, q: &Vector<N>, p: &Vector<N>) -> (Vector<N>, Vector<N>) {
+        let q_dot = self.velocity(q, p);
+        (q_dot, self.hamiltonian_gradient(q, &q_dot))
     }
 
     /// Total energy `H = 1/2 q_dot^T M q_dot + V(q)` (J), eq. 1c.

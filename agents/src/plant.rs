@@ -32,11 +32,7 @@ impl<const N: usize> PlantState<N> {
         &self,
         model: &impl MechanicalModel<N, M, L>,
     ) -> Vector<N> {
-        model
-            .mass_matrix(&self.q)
-            .cholesky()
-            .map(|c| c.solve(&self.p))
-            .unwrap_or(self.p)
+        model.velocity(&self.q, &self.p)
     }
 }
 
@@ -46,8 +42,8 @@ pub fn derivative<const N: usize, const M: usize, const L: usize>(
     x: &PlantState<N>,
     tau: &Vector<M>,
 ) -> PlantState<N> {
-    let q_dot = x.velocity(model);
-    let p_dot = model.input_matrix(&x.q) * tau - model.hamiltonian_gradient(&x.q, &q_dot);
+    let (q_dot, dh_dq) = model.velocity_and_gradient(&x.q, &x.p);
+    let p_dot = model.input_matrix(&x.q) * tau - dh_dq;
     PlantState { q: q_dot, p: p_dot }
 }
 

@@ -455,6 +455,10 @@ fn one_pass_terms_equal_the_separate_methods() {
                 t.dh_dq.as_slice(),
                 model.hamiltonian_gradient(&q, &v).as_slice()
             ));
+            assert!(all(
+                t.dv_dq.as_slice(),
+                model.potential_gradient(&q).as_slice()
+            ));
             assert!(all(t.z.as_slice(), model.end_effector(&q).as_slice()));
             assert!(all(t.jac.as_slice(), model.jacobian(&q).as_slice()));
             assert!(all(

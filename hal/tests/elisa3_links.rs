@@ -2,7 +2,6 @@
 //! transport's error when no station is plugged in.
 
 use std::net::UdpSocket;
-use std::os::unix::net::UnixDatagram;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -83,9 +82,9 @@ fn socket_link_carries_exact_packets_and_drives_a_robot() {
         Err(StationLinkError::Timeout { stage, .. }) => assert_eq!(stage, "receive"),
         other => panic!("{other:?}"),
     }
-    // Short datagrams are refused too.
-    let raw = UnixDatagram::unbound().unwrap();
-    raw.send_to(&[0x27; 10], &path).unwrap();
+    // Short messages are refused too.
+    let mut raw = coop_hal::elisa3::socket_link::connect_seqpacket(&path).unwrap();
+    std::io::Write::write_all(&mut raw, &[0x27; 10]).unwrap();
 
     // Through the station and backend.
     let station = Station::start(StationConfig::new(&[a]), Box::new(link)).unwrap();

@@ -425,23 +425,34 @@ fn panic_in_the_radio_thread_still_sends_zeros() {
     let tau = JointCommand {
         tau: Vector::<2>::new(0.3, 0.0),
     };
-    let mut error = None;
+    // Until the radio thread has ended, an error may also be its watchdog: while the panic
+    // unwinds (and prints a backtrace under RUST_BACKTRACE, slow on a loaded machine) no
+    // exchange completes, so the control side sees a silent radio first. That is correct.
+    let mut early_errors = Vec::new();
     let mut moved = false;
-    assert!(wait_until(Duration::from_secs(3), || {
+    assert!(wait_until(Duration::from_secs(5), || {
         for r in robots.iter_mut() {
             if let Err(e) = r.write(&tau) {
-                error.get_or_insert(e);
+                early_errors.push(e.to_string());
             }
         }
         moved |= addrs.iter().all(|&a| moving(&view, a));
         std::thread::sleep(Duration::from_millis(5));
-        error.is_some()
+        !station.running()
     }));
     assert!(moved, "robots drove before the panic");
-    assert!(error
-        .unwrap()
-        .to_string()
-        .contains("radio thread has ended"));
+    for e in &early_errors {
+        assert!(
+            e.contains("radio thread has ended") || e.contains("silent"),
+            "unexpected error before the end: {e}"
+        );
+    }
+    // Once it has ended, that is what every robot is told: stopped and re-activated, too.
+    for r in robots.iter_mut() {
+        r.stop().unwrap();
+        let e = r.activate().unwrap_err().to_string();
+        assert!(e.contains("radio thread has ended"), "{e}");
+    }
     assert!(!station.running());
     assert!(
         addrs.iter().all(|&a| stopped(&view, a)),

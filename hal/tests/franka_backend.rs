@@ -23,6 +23,7 @@ fn hold_cycles(backend: &mut PandaFci, q0: &[f64; 7], cycles: usize) -> Result<(
 fn lifecycle_maps_to_the_robot() {
     let emulator = spawn(EmulatorConfig::loopback(0), panda_model().unwrap()).unwrap();
     for version in [ProtocolVersion::V5, ProtocolVersion::V10] {
+        assert!(emulator.wait_free(std::time::Duration::from_secs(2)));
         let mut b = PandaFci::new(emulator.local_addr(), version, options());
         assert_eq!(b.lifecycle(), Lifecycle::Unconfigured);
         assert_eq!(b.clock(), ClockSource::Backend { period_s: 0.001 });

@@ -43,6 +43,7 @@ fn control_loop_does_not_allocate() {
     drop(probe);
     let emulator = spawn(EmulatorConfig::loopback(0), panda_model().unwrap()).unwrap();
     for version in [ProtocolVersion::V5, ProtocolVersion::V10] {
+        assert!(emulator.wait_free(std::time::Duration::from_secs(2)));
         let mut robot = Robot::connect_with(emulator.local_addr(), version, options()).unwrap();
         let q0 = robot.read_once().unwrap().q;
         let (mut n, mut at_10, mut at_1010) = (0u64, 0u64, 0u64);

@@ -164,3 +164,71 @@ fn guard_checks_joint_limits_of_the_state() {
     s.dq[5] = f64::NAN;
     assert!(guard.check_state(&s).is_err(), "a NaN state is refused too");
 }
+
+/// With the Panda's drives (reflected inertia, Gaz et al. friction) the energy balance holds
+/// with the friction's dissipation: `T(t) - T(0) = int tau_d . q_dot - int tau_f . q_dot`, and
+/// the dissipation is never negative.
+#[test]
+fn plant_with_drives_balances_work_and_dissipation() {
+    use coop_hal::franka::emulator::JointDrives;
+    let mut plant = Plant::with_drives(panda_model().unwrap(), JointDrives::PANDA, READY_POSE);
+    let dt = 1e-3;
+    let t0 = plant.kinetic_energy();
+    let (mut work, mut dissipated) = (0.0, 0.0);
+    let power = |p: &Plant<_>, tau: &Vector<7>| {
+        let f = p.drives.friction_torque(&p.dq);
+        (tau.dot(&p.dq), f.dot(&p.dq))
+    };
+    for k in 0..800 {
+        let t = k as f64 * dt;
+        let tau: [f64; 7] = std::array::from_fn(|j| 2.0 * ((j + 1) as f64 * t * 5.0).sin());
+        let tau_v = Vector::<7>::from(tau);
+        let (w0, d0) = power(&plant, &tau_v);
+        let mut mid = plant.clone();
+        mid.step(&tau, dt / 2.0);
+        let (w1, d1) = power(&mid, &tau_v);
+        assert!(plant.step(&tau, dt));
+        let (w2, d2) = power(&plant, &tau_v);
+        assert!(
+            d0 >= 0.0 && d1 >= 0.0 && d2 >= 0.0,
+            "friction must dissipate"
+        );
+        work += dt / 6.0 * (w0 + 4.0 * w1 + w2);
+        dissipated += dt / 6.0 * (d0 + 4.0 * d1 + d2);
+    }
+    let dt_energy = plant.kinetic_energy() - t0;
+    assert!(
+        dissipated > 1e-4,
+        "the motion must meet friction: {dissipated}"
+    );
+    assert!(
+        (dt_energy - (work - dissipated)).abs() < 1e-6 * (1.0 + work.abs()),
+        "dT = {dt_energy}, work = {work}, dissipated = {dissipated}"
+    );
+}
+
+/// The reflected inertia enters the mass matrix' diagonal only; `load_model`'s rigid-body model
+/// is the plant without it.
+#[test]
+fn drives_add_reflected_inertia_to_the_diagonal() {
+    use coop_hal::franka::emulator::drives::FRANKA_REFLECTED_INERTIA;
+    use coop_hal::franka::emulator::JointDrives;
+    let model = panda_model().unwrap();
+    let q = Vector::<7>::from(READY_POSE);
+    let rigid = Plant::new(model.clone(), READY_POSE).inertia(&q);
+    let driven = Plant::with_drives(model.clone(), JointDrives::PANDA, READY_POSE).inertia(&q);
+    assert_eq!(rigid, model.mass_matrix(&q));
+    for r in 0..7 {
+        for c in 0..7 {
+            let want = rigid[(r, c)]
+                + if r == c {
+                    FRANKA_REFLECTED_INERTIA[r]
+                } else {
+                    0.0
+                };
+            assert_eq!(driven[(r, c)], want);
+        }
+    }
+    // Joint 7's link inertia alone is the 0.0067 kg m^2 that made the examples unstable.
+    assert!(rigid[(6, 6)] < 0.01, "M77 = {}", rigid[(6, 6)]);
+}

@@ -17,9 +17,24 @@ use std::path::{Path, PathBuf};
 
 use crate::delay::{DelayModel, DelayTrace, RandomWalkDelay, TraceError};
 use crate::delay_gain::DelayGain;
+use crate::fixed_playout::FixedPlayout;
 use crate::link::{Duplicate, Link, Reorder};
 use crate::loss::LossModel;
 use crate::reconstruction::ReconstructionKind;
+
+/// Longest delay any setting may state (s): a constant delay, the random walk's bounds, the
+/// extra delay of reordering or duplication, a trace sample, the fixed playout delay. Sixty
+/// times the paper's largest (1 s, Sections 6-7); a packet due later than a minute is a lost one.
+pub const MAX_DELAY_S: f64 = 60.0;
+
+/// Most packets one directed link holds in flight (its buffer, allocated once when the link is
+/// built, `capacity` or what its delays need at the sender's period): 2^20, 120 MiB at
+/// [`Link::SLOT_BYTES`] = 120 bytes a slot. A 1 kHz link with a 60 s delay needs 60 020.
+pub const MAX_LINK_PACKETS: usize = 1 << 20;
+
+/// Most slots of one edge end's fixed-playout ring ([`FixedPlayout::slots`]: twice the samples
+/// over `playout_delay_s`, a power of two): 2^20, 80 MiB at 80 bytes a slot.
+pub const MAX_PLAYOUT_SLOTS: usize = 1 << 20;
 
 /// A configuration value that fails validation.
 #[derive(Debug, thiserror::Error)]
@@ -30,8 +45,38 @@ pub enum ConfigError {
         value: String,
         reason: &'static str,
     },
+    /// A setting whose buffer would exceed its bound.
+    #[error("network config: {field}: {reason}")]
+    TooLarge { field: &'static str, reason: String },
     #[error("network config: {0}")]
     Trace(#[from] TraceError),
+}
+
+impl ConfigError {
+    /// The setting at fault, relative to the link or receiver table (`delay.delay_s`).
+    pub fn field(&self) -> &'static str {
+        match self {
+            ConfigError::Invalid { field, .. } | ConfigError::TooLarge { field, .. } => field,
+            ConfigError::Trace(_) => "delay.path",
+        }
+    }
+
+    /// The bad value, when it is one number or word (empty otherwise).
+    pub fn value(&self) -> String {
+        match self {
+            ConfigError::Invalid { value, .. } => value.clone(),
+            _ => String::new(),
+        }
+    }
+
+    /// What is wrong, without the field and value.
+    pub fn reason(&self) -> String {
+        match self {
+            ConfigError::Invalid { reason, .. } => reason.to_string(),
+            ConfigError::TooLarge { reason, .. } => reason.clone(),
+            ConfigError::Trace(e) => e.to_string(),
+        }
+    }
 }
 
 fn invalid(
@@ -62,6 +107,15 @@ fn non_negative(field: &'static str, x: f64) -> Result<(), ConfigError> {
     }
 }
 
+/// A delay setting: finite, >= 0 and at most [`MAX_DELAY_S`].
+fn delay(field: &'static str, x: f64) -> Result<(), ConfigError> {
+    non_negative(field, x)?;
+    if x > MAX_DELAY_S {
+        return Err(invalid(field, x, "must be at most 60 s (MAX_DELAY_S)"));
+    }
+    Ok(())
+}
+
 /// Transport delay of a directed link.
 #[derive(Clone, Debug, Default, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
@@ -80,7 +134,13 @@ pub enum DelayConfig {
         initial_s: Option<f64>,
     },
     /// Replay of a CSV trace `time_s,delay_s`; a relative path is taken from the scenario's folder.
-    Trace { path: PathBuf },
+    Trace {
+        path: PathBuf,
+        /// The trace as read once by [`LinkConfig::load_trace`] (at scenario load), so that
+        /// every link built from this configuration replays what was checked.
+        #[serde(skip)]
+        loaded: Option<DelayTrace>,
+    },
 }
 
 /// Packet loss of a directed link.
@@ -137,7 +197,8 @@ pub struct LinkConfig {
     /// Seed of every random draw on this link (delay walk, loss, reordering, duplication).
     #[serde(default)]
     pub seed: u64,
-    /// In-flight buffer size (packets); default: enough for the largest delay.
+    /// In-flight buffer size (packets, at most [`MAX_LINK_PACKETS`]); default: enough for the
+    /// largest delay.
     #[serde(default)]
     pub capacity: Option<usize>,
 }
@@ -155,15 +216,15 @@ impl LinkConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         match &self.delay {
             DelayConfig::OnePeriod | DelayConfig::Trace { .. } => {}
-            DelayConfig::Constant { delay_s } => non_negative("delay.delay_s", *delay_s)?,
+            DelayConfig::Constant { delay_s } => delay("delay.delay_s", *delay_s)?,
             DelayConfig::RandomWalk {
                 t_min_s,
                 t_max_s,
                 max_rate,
                 initial_s,
             } => {
-                non_negative("delay.t_min_s", *t_min_s)?;
-                non_negative("delay.t_max_s", *t_max_s)?;
+                delay("delay.t_min_s", *t_min_s)?;
+                delay("delay.t_max_s", *t_max_s)?;
                 if t_max_s < t_min_s {
                     return Err(invalid(
                         "delay.t_max_s",
@@ -200,16 +261,78 @@ impl LinkConfig {
         }
         if let Some(r) = &self.reorder {
             probability("reorder.probability", r.probability)?;
-            non_negative("reorder.max_extra_s", r.max_extra_s)?;
+            delay("reorder.max_extra_s", r.max_extra_s)?;
         }
         if let Some(d) = &self.duplicate {
             probability("duplicate.probability", d.probability)?;
-            non_negative("duplicate.max_extra_s", d.max_extra_s)?;
+            delay("duplicate.max_extra_s", d.max_extra_s)?;
         }
-        if self.capacity == Some(0) {
-            return Err(invalid("capacity", 0, "must be >= 1"));
+        match self.capacity {
+            Some(0) => return Err(invalid("capacity", 0, "must be >= 1")),
+            Some(c) if c > MAX_LINK_PACKETS => {
+                return Err(invalid(
+                    "capacity",
+                    c,
+                    "must be at most 1048576 packets (MAX_LINK_PACKETS)",
+                ))
+            }
+            _ => {}
         }
         Ok(())
+    }
+
+    /// Reads a trace delay once (a relative path from `base_dir`, the scenario file's folder)
+    /// and keeps it in the configuration; nothing to do for the other delay kinds or a trace
+    /// already read.
+    pub fn load_trace(&mut self, base_dir: &Path) -> Result<(), ConfigError> {
+        if let DelayConfig::Trace { path, loaded } = &mut self.delay {
+            if loaded.is_none() {
+                *loaded = Some(DelayTrace::from_file(&resolve(path, base_dir))?);
+            }
+        }
+        Ok(())
+    }
+
+    /// Packets the in-flight buffer holds for a sender with network period `sender_period_s`:
+    /// `capacity`, or enough for the largest delay (with reordering and duplication), with a
+    /// margin. Refused beyond [`MAX_LINK_PACKETS`], naming the setting that asks for most of
+    /// it. A trace must have been read ([`Self::load_trace`]) for its largest delay to count.
+    pub fn in_flight_packets(&self, sender_period_s: f64) -> Result<usize, ConfigError> {
+        if let Some(c) = self.capacity {
+            return Ok(c);
+        }
+        let (delay_field, delay_s) = match &self.delay {
+            DelayConfig::OnePeriod => ("delay", sender_period_s),
+            DelayConfig::Constant { delay_s } => ("delay.delay_s", *delay_s),
+            DelayConfig::RandomWalk { t_max_s, .. } => ("delay.t_max_s", *t_max_s),
+            DelayConfig::Trace { loaded, .. } => (
+                "delay.path",
+                loaded.as_ref().map_or(0.0, |t| t.max_delay_s()),
+            ),
+        };
+        let reorder_s = self.reorder.map_or(0.0, |r| r.max_extra_s);
+        let duplicate_s = self.duplicate.map_or(0.0, |d| d.max_extra_s);
+        let max_delay_s = delay_s + reorder_s + duplicate_s;
+        let copies = if self.duplicate.is_some() { 2.0 } else { 1.0 };
+        let packets = ((max_delay_s / sender_period_s + 4.0) * copies).ceil() + 16.0;
+        if !packets.is_finite() || packets > MAX_LINK_PACKETS as f64 {
+            let field = if reorder_s > delay_s.max(duplicate_s) {
+                "reorder.max_extra_s"
+            } else if duplicate_s > delay_s {
+                "duplicate.max_extra_s"
+            } else {
+                delay_field
+            };
+            return Err(ConfigError::TooLarge {
+                field,
+                reason: format!(
+                    "{max_delay_s} s of delay{} at {sender_period_s} s per packet holds {packets:.3e} packets in flight: more than {MAX_LINK_PACKETS} on one link (MAX_LINK_PACKETS, {} MiB); shorten the delay or lengthen the period",
+                    if copies > 1.0 { " with duplicates" } else { "" },
+                    (MAX_LINK_PACKETS * Link::SLOT_BYTES) >> 20
+                ),
+            });
+        }
+        Ok(packets as usize)
     }
 
     /// Build the link for a sender with network period `sender_period_s` (s). A relative trace
@@ -223,7 +346,10 @@ impl LinkConfig {
                 "must be finite and > 0",
             ));
         }
-        let delay = match &self.delay {
+        let mut config = self.clone();
+        config.load_trace(base_dir)?;
+        let capacity = config.in_flight_packets(sender_period_s)?;
+        let delay = match &config.delay {
             DelayConfig::OnePeriod => DelayModel::constant(sender_period_s),
             DelayConfig::Constant { delay_s } => DelayModel::constant(*delay_s),
             DelayConfig::RandomWalk {
@@ -241,25 +367,12 @@ impl LinkConfig {
                     *t_min_s, *t_max_s, *max_rate, initial, seed,
                 ))
             }
-            DelayConfig::Trace { path } => {
-                let path = if path.is_relative() {
-                    base_dir.join(path)
-                } else {
-                    path.clone()
-                };
-                DelayModel::Trace(DelayTrace::from_file(&path)?)
-            }
+            DelayConfig::Trace { loaded, .. } => DelayModel::Trace(
+                loaded
+                    .clone()
+                    .expect("load_trace read the trace just above"),
+            ),
         };
-        let max_delay_s = match &delay {
-            DelayModel::Constant { delay_s } => *delay_s,
-            DelayModel::RandomWalk(w) => w.t_max_s,
-            DelayModel::Trace(t) => t.points().iter().map(|p| p.1).fold(0.0, f64::max),
-        } + self.reorder.map_or(0.0, |r| r.max_extra_s)
-            + self.duplicate.map_or(0.0, |d| d.max_extra_s);
-        let copies = if self.duplicate.is_some() { 2.0 } else { 1.0 };
-        let capacity = self
-            .capacity
-            .unwrap_or(((max_delay_s / sender_period_s + 4.0) * copies).ceil() as usize + 16);
         let loss = match self.loss {
             LossConfig::None => LossModel::None,
             LossConfig::Bernoulli { p } => LossModel::Bernoulli { p },
@@ -293,6 +406,15 @@ impl LinkConfig {
     }
 }
 
+/// `path`, or `base_dir/path` for a relative one.
+fn resolve(path: &Path, base_dir: &Path) -> PathBuf {
+    if path.is_relative() {
+        base_dir.join(path)
+    } else {
+        path.to_path_buf()
+    }
+}
+
 /// How an r-PBC edge side treats what it receives.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
@@ -318,11 +440,11 @@ pub struct ReceiverConfig {
 impl ReceiverConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         if let Some(d) = self.playout_delay_s {
-            if !(d.is_finite() && (0.0..=60.0).contains(&d)) {
+            if !(d.is_finite() && (0.0..=MAX_DELAY_S).contains(&d)) {
                 return Err(invalid(
                     "playout_delay_s",
                     d,
-                    "must be finite and in [0, 60]",
+                    "must be finite and in [0, 60] (MAX_DELAY_S)",
                 ));
             }
         }
@@ -339,6 +461,25 @@ impl ReceiverConfig {
             }
         }
         Ok(())
+    }
+
+    /// Slots of the fixed-playout ring of one edge end whose sender has network period
+    /// `network_period_s` (0 without `playout_delay_s`); refused beyond [`MAX_PLAYOUT_SLOTS`].
+    pub fn playout_slots(&self, network_period_s: f64) -> Result<usize, ConfigError> {
+        let Some(d) = self.playout_delay_s else {
+            return Ok(0);
+        };
+        let slots = FixedPlayout::slots(d, network_period_s);
+        if !slots.is_finite() || slots > MAX_PLAYOUT_SLOTS as f64 {
+            return Err(ConfigError::TooLarge {
+                field: "playout_delay_s",
+                reason: format!(
+                    "a playout delay of {d} s at {network_period_s} s per packet needs a ring of {slots:.3e} samples: more than {MAX_PLAYOUT_SLOTS} (MAX_PLAYOUT_SLOTS, {} MiB per edge end); shorten it or lengthen the period",
+                    (MAX_PLAYOUT_SLOTS * FixedPlayout::SLOT_BYTES) >> 20
+                ),
+            });
+        }
+        Ok(slots as usize)
     }
 
     /// The delay gain estimator, if enabled.
@@ -417,6 +558,62 @@ delay_gain = true"#,
     }
 
     #[test]
+    fn buffers_are_bounded_and_the_error_names_the_setting() {
+        // The slot sizes the documented byte figures assume.
+        assert_eq!(
+            (Link::SLOT_BYTES, FixedPlayout::SLOT_BYTES),
+            (120, 80),
+            "update the MiB figures of MAX_LINK_PACKETS and MAX_PLAYOUT_SLOTS"
+        );
+        let c = |t: &str| parse(t).unwrap();
+        // The paper's 1 s random walk at 1 kHz: 1020 packets.
+        let walk =
+            c(r#"delay = { kind = "random-walk", t_min_s = 0.3, t_max_s = 1.0, max_rate = 0.5 }"#);
+        assert_eq!(walk.in_flight_packets(1e-3).unwrap(), 1020);
+        assert_eq!(LinkConfig::default().in_flight_packets(1e-3).unwrap(), 21);
+        // A legal delay at a legal period that needs too many packets, by the field that asks.
+        let e = c(r#"delay = { kind = "constant", delay_s = 30.0 }"#)
+            .in_flight_packets(1e-6)
+            .unwrap_err();
+        assert_eq!(e.field(), "delay.delay_s");
+        assert!(e.reason().contains("MAX_LINK_PACKETS"), "{e}");
+        let e = c(r#"reorder = { probability = 0.5, max_extra_s = 50.0 }"#)
+            .in_flight_packets(1e-5)
+            .unwrap_err();
+        assert_eq!(e.field(), "reorder.max_extra_s");
+        // Each delay setting at most MAX_DELAY_S, the buffer at most MAX_LINK_PACKETS.
+        for (text, field) in [
+            (
+                r#"delay = { kind = "constant", delay_s = 1e6 }"#,
+                "delay.delay_s",
+            ),
+            (
+                r#"duplicate = { probability = 0.1, max_extra_s = 1e9 }"#,
+                "duplicate.max_extra_s",
+            ),
+            (r#"capacity = 1000000000000"#, "capacity"),
+        ] {
+            let e = c(text).validate().unwrap_err();
+            assert_eq!(e.field(), field, "{e}");
+            assert!(c(text).build(1e-3, Path::new(".")).is_err());
+        }
+        // The playout ring: 2 * 0.1 s / 1 ms + 16 = 216 -> 256 slots; 60 s at 1 MHz is refused.
+        let r = ReceiverConfig {
+            playout_delay_s: Some(0.1),
+            ..Default::default()
+        };
+        assert_eq!(r.playout_slots(1e-3).unwrap(), 256);
+        assert_eq!(FixedPlayout::new(0.1, 1e-3).slots_allocated(), 256);
+        let r = ReceiverConfig {
+            playout_delay_s: Some(60.0),
+            ..Default::default()
+        };
+        let e = r.playout_slots(1e-6).unwrap_err();
+        assert_eq!(e.field(), "playout_delay_s");
+        assert_eq!(ReceiverConfig::default().playout_slots(1e-6).unwrap(), 0);
+    }
+
+    #[test]
     fn unknown_fields_and_kinds_are_errors() {
         assert!(parse(r#"delay = { kind = "constant", delay_s = 0.1, jitter = 2 }"#).is_err());
         assert!(parse(r#"delay = { kind = "warp" }"#).is_err());
@@ -446,6 +643,7 @@ delay_gain = true"#,
         let e = LinkConfig {
             delay: DelayConfig::Trace {
                 path: "no/such.csv".into(),
+                loaded: None,
             },
             ..Default::default()
         }

@@ -1,8 +1,17 @@
 //! Delay models of a directed link: the delay `T(t_send)` a packet gets (s). Each is fully
 //! determined by its parameters and seed.
 
+use std::io::Read;
+use std::sync::Arc;
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+use crate::config::MAX_DELAY_S;
+
+/// Largest delay trace read (bytes): 16 MiB, a million samples of `12.345678,0.123456`, e.g.
+/// an hour of a 250 Hz ping log. The samples are shared by every link that replays the trace.
+pub const MAX_TRACE_BYTES: u64 = 16 << 20;
 
 /// Bounded random walk (paper Sections 6-7: `0.3 <= T <= 1.0 s`, `|dT/dt| <= 0.5`): at each sent
 /// packet, `T += U(-1, 1) max_rate dt` with `dt` the time since the previous packet, reflected
@@ -52,14 +61,17 @@ impl RandomWalkDelay {
 }
 
 /// A recorded delay trace `(time_s, delay_s)`, linearly interpolated and held beyond its ends.
+/// Cloning shares the samples.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DelayTrace {
-    points: Vec<(f64, f64)>,
+    points: Arc<[(f64, f64)]>,
+    max_delay_s: f64,
     cursor: usize,
     last_delay_s: f64,
 }
 
-/// Why a delay trace cannot be read.
+/// Why a delay trace cannot be read. No message quotes the file: a trace path may name any
+/// file, so an error says where (line, column) and what was expected, never what was there.
 #[derive(Debug, thiserror::Error)]
 pub enum TraceError {
     #[error("delay trace {source_name}: {message}")]
@@ -67,59 +79,80 @@ pub enum TraceError {
         source_name: String,
         message: String,
     },
-    #[error("delay trace {source_name} line {line}: {message}")]
+    #[error("delay trace {source_name} line {line}, column {column}: {message}")]
     Line {
         source_name: String,
         line: usize,
+        column: usize,
         message: String,
     },
     #[error("delay trace {source_name} has no samples")]
     Empty { source_name: String },
 }
 
+/// 1-based column (in characters) of `part`, a subslice of `line`.
+fn column_of(line: &str, part: &str) -> usize {
+    let offset = (part.as_ptr() as usize).saturating_sub(line.as_ptr() as usize);
+    line.get(..offset).map_or(1, |s| s.chars().count() + 1)
+}
+
 impl DelayTrace {
     /// Parse CSV text with rows `time_s,delay_s` (an optional non-numeric header row, blank
-    /// lines and `#` comments allowed). Times must increase strictly; delays must be finite and
-    /// `>= 0`. `source_name` (e.g. the file path) goes into error messages.
+    /// lines and `#` comments allowed). Times must increase strictly; delays must be finite,
+    /// `>= 0` and at most [`MAX_DELAY_S`]. `source_name` (e.g. the file path) goes into error
+    /// messages, which name the line and column but never quote the text.
     pub fn parse(text: &str, source_name: &str) -> Result<Self, TraceError> {
         let mut points: Vec<(f64, f64)> = Vec::new();
-        let err = |line: usize, message: String| TraceError::Line {
+        let err = |line: usize, column: usize, message: &str| TraceError::Line {
             source_name: source_name.to_owned(),
             line,
-            message,
+            column,
+            message: message.to_owned(),
         };
+        let header = first_data_line(text);
         for (idx, raw) in text.lines().enumerate() {
             let line = idx + 1;
             let row = raw.trim();
             if row.is_empty() || row.starts_with('#') {
                 continue;
             }
-            let mut cols = row.split(',').map(str::trim);
-            let (a, b) = match (cols.next(), cols.next(), cols.next()) {
-                (Some(a), Some(b), None) => (a, b),
-                _ => {
-                    return Err(err(
-                        line,
-                        format!("expected 2 columns time,delay, got {row:?}"),
-                    ))
-                }
+            let cols: Vec<&str> = row.split(',').map(str::trim).collect();
+            let [a, b] = cols[..] else {
+                return Err(err(
+                    line,
+                    1,
+                    &format!(
+                        "expected 2 comma-separated columns time_s,delay_s, found {}",
+                        cols.len()
+                    ),
+                ));
             };
             let (t, d) = match (a.parse::<f64>(), b.parse::<f64>()) {
                 (Ok(t), Ok(d)) => (t, d),
-                _ if points.is_empty() && idx == first_data_line(text) => continue, // header
-                _ => return Err(err(line, format!("not a number pair: {row:?}"))),
+                _ if points.is_empty() && idx == header => continue, // header
+                (Err(_), _) => {
+                    return Err(err(line, column_of(raw, a), "expected a number (time_s)"))
+                }
+                (_, Err(_)) => {
+                    return Err(err(line, column_of(raw, b), "expected a number (delay_s)"))
+                }
             };
             if !t.is_finite() {
-                return Err(err(line, format!("time {t} is not finite")));
+                return Err(err(line, column_of(raw, a), "time_s must be finite"));
             }
-            if !(d.is_finite() && d >= 0.0) {
-                return Err(err(line, format!("delay {d} must be finite and >= 0")));
+            if !(d.is_finite() && (0.0..=MAX_DELAY_S).contains(&d)) {
+                return Err(err(
+                    line,
+                    column_of(raw, b),
+                    "delay_s must be a finite number of seconds in [0, 60] (MAX_DELAY_S)",
+                ));
             }
             if let Some(&(t_prev, _)) = points.last() {
                 if t <= t_prev {
                     return Err(err(
                         line,
-                        format!("time {t} does not increase (previous {t_prev})"),
+                        column_of(raw, a),
+                        "time_s must be larger than the previous row's",
                     ));
                 }
             }
@@ -131,21 +164,100 @@ impl DelayTrace {
             });
         }
         let last_delay_s = points[0].1;
+        let max_delay_s = points.iter().map(|p| p.1).fold(0.0, f64::max);
         Ok(Self {
-            points,
+            points: points.into(),
+            max_delay_s,
             cursor: 0,
             last_delay_s,
         })
     }
 
-    /// Read and parse a CSV file (at scenario load, never on the control path).
+    /// Read and parse a CSV file (at scenario load, never on the control path): only a regular
+    /// file, not through a symbolic link as its last component, of at most [`MAX_TRACE_BYTES`].
+    /// A device, FIFO, socket or directory is refused before it is opened (opening a device can
+    /// act on it), and again on the opened file (in case the path changed in between); the
+    /// open does not block (a FIFO put there meanwhile) and the read stops at the bound (a file
+    /// that grows).
     pub fn from_file(path: &std::path::Path) -> Result<Self, TraceError> {
+        use std::os::unix::fs::OpenOptionsExt;
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| TraceError::Io {
+        let io = |message: String| TraceError::Io {
             source_name: name.clone(),
-            message: e.to_string(),
+            message,
+        };
+        let kind = |t: std::fs::FileType| -> Option<&'static str> {
+            use std::os::unix::fs::FileTypeExt;
+            if t.is_file() {
+                None
+            } else if t.is_symlink() {
+                Some("a symbolic link (name the file itself)")
+            } else if t.is_dir() {
+                Some("a directory")
+            } else if t.is_fifo() {
+                Some("a FIFO")
+            } else if t.is_socket() {
+                Some("a socket")
+            } else if t.is_char_device() || t.is_block_device() {
+                Some("a device")
+            } else {
+                Some("not a regular file")
+            }
+        };
+        let before = std::fs::symlink_metadata(path).map_err(|e| io(e.to_string()))?;
+        if let Some(what) = kind(before.file_type()) {
+            return Err(io(format!(
+                "is {what}: a delay trace must be a regular file"
+            )));
+        }
+        let file = std::fs::OpenOptions::new()
+            .read(true)
+            .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK | libc::O_NOCTTY)
+            .open(path)
+            .map_err(|e| io(e.to_string()))?;
+        let meta = file.metadata().map_err(|e| io(e.to_string()))?;
+        if let Some(what) = kind(meta.file_type()) {
+            return Err(io(format!(
+                "is {what}: a delay trace must be a regular file"
+            )));
+        }
+        let too_big = || {
+            io(format!(
+                "is larger than {} MiB (MAX_TRACE_BYTES)",
+                MAX_TRACE_BYTES >> 20
+            ))
+        };
+        if meta.len() > MAX_TRACE_BYTES {
+            return Err(too_big());
+        }
+        let mut bytes = Vec::with_capacity(meta.len() as usize);
+        file.take(MAX_TRACE_BYTES + 1)
+            .read_to_end(&mut bytes)
+            .map_err(|e| io(e.to_string()))?;
+        if bytes.len() as u64 > MAX_TRACE_BYTES {
+            return Err(too_big());
+        }
+        let text = std::str::from_utf8(&bytes).map_err(|e| {
+            let before = &bytes[..e.valid_up_to()];
+            let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+            let start = before
+                .iter()
+                .rposition(|&b| b == b'\n')
+                .map_or(0, |p| p + 1);
+            let column = String::from_utf8_lossy(&before[start..]).chars().count() + 1;
+            TraceError::Line {
+                source_name: name.clone(),
+                line,
+                column,
+                message: "expected UTF-8 text (a CSV of time_s,delay_s)".to_owned(),
+            }
         })?;
-        Self::parse(&text, &name)
+        Self::parse(text, &name)
+    }
+
+    /// The largest delay of the trace (s).
+    pub fn max_delay_s(&self) -> f64 {
+        self.max_delay_s
     }
 
     /// The samples.
@@ -155,7 +267,7 @@ impl DelayTrace {
 
     /// Interpolated delay at `t_s`; amortised O(1) for non-decreasing times.
     pub fn delay_at(&mut self, t_s: f64) -> f64 {
-        let pts = &self.points;
+        let pts = &*self.points;
         if self.cursor >= pts.len() || pts[self.cursor].0 > t_s {
             self.cursor = 0;
         }
@@ -263,19 +375,29 @@ mod tests {
             .to_string();
         assert_eq!(
             e,
-            "delay trace t.csv line 2: time 0 does not increase (previous 0)"
+            "delay trace t.csv line 2, column 1: time_s must be larger than the previous row's"
         );
-        let e = DelayTrace::parse("0,0.5\n1,-2\n", "t.csv")
+        let e = DelayTrace::parse("0,0.5\n1, -2\n", "t.csv")
             .unwrap_err()
             .to_string();
         assert_eq!(
             e,
-            "delay trace t.csv line 2: delay -2 must be finite and >= 0"
+            "delay trace t.csv line 2, column 4: delay_s must be a finite number of seconds in [0, 60] (MAX_DELAY_S)"
         );
         let e = DelayTrace::parse("0,0.5\n1,x\n", "t.csv")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("line 2"), "{e}");
+        assert_eq!(
+            e,
+            "delay trace t.csv line 2, column 3: expected a number (delay_s)"
+        );
+        assert!(DelayTrace::parse("0,61\n", "t.csv").is_err());
+        assert_eq!(
+            DelayTrace::parse("0,0.5\n1,0.7\n", "t.csv")
+                .unwrap()
+                .max_delay_s(),
+            0.7
+        );
         assert!(DelayTrace::parse("t,d\n", "t.csv").is_err());
         assert!(DelayTrace::parse("0,1,2\n", "t.csv").is_err());
     }

@@ -22,14 +22,15 @@ pub struct FixedPlayout {
     cursor: Option<u64>,
     newest: Option<u64>,
     last_seq: Option<u64>,
+    /// Samples in the ring (for the ledger: buffered, neither used nor dropped).
+    held: u64,
 }
 
 impl FixedPlayout {
     /// Playout delay `delay_s` (s) for a sender with network period `sender_period_s` (s): the
     /// ring holds twice the samples in flight over `delay_s`, rounded up to a power of two.
     pub fn new(delay_s: f64, sender_period_s: f64) -> Self {
-        let samples = (2.0 * delay_s / sender_period_s).ceil().max(0.0) as usize + 16;
-        let cap = samples.next_power_of_two();
+        let cap = Self::slots(delay_s, sender_period_s) as usize;
         Self {
             delay_s,
             ring: vec![None; cap],
@@ -37,11 +38,36 @@ impl FixedPlayout {
             cursor: None,
             newest: None,
             last_seq: None,
+            held: 0,
+        }
+    }
+
+    /// Samples buffered now: arrived, neither used nor dropped yet.
+    pub fn waiting(&self) -> u64 {
+        self.held
+    }
+
+    /// Bytes of one slot of the ring.
+    pub const SLOT_BYTES: usize = std::mem::size_of::<Option<Sample>>();
+
+    /// Slots of the ring [`Self::new`] allocates: twice the samples in flight over `delay_s`,
+    /// plus 16, rounded up to a power of two (in f64, so that the caller can bound it first).
+    pub fn slots(delay_s: f64, sender_period_s: f64) -> f64 {
+        let samples = (2.0 * delay_s / sender_period_s).ceil().max(0.0) + 16.0;
+        if samples < (1u64 << 52) as f64 {
+            (samples as u64).next_power_of_two() as f64
+        } else {
+            samples
         }
     }
 
     pub fn delay_s(&self) -> f64 {
         self.delay_s
+    }
+
+    /// Slots of this ring.
+    pub fn slots_allocated(&self) -> usize {
+        self.ring.len()
     }
 
     /// Sequence number of the last sample handed out.
@@ -65,7 +91,10 @@ impl FixedPlayout {
         let dropped = match slot {
             Some(held) if held.seq >= sample.seq => return 1, // duplicate or older
             Some(_) => 1,                                     // overwrites a much older one
-            None => 0,
+            None => {
+                self.held += 1;
+                0
+            }
         };
         *slot = Some(sample);
         self.newest = Some(self.newest.map_or(sample.seq, |n| n.max(sample.seq)));
@@ -91,6 +120,7 @@ impl FixedPlayout {
                     }
                     best = Some(s);
                     self.ring[idx] = None;
+                    self.held -= 1;
                 }
                 _ => {} // lost or not yet arrived
             }
@@ -114,6 +144,7 @@ mod tests {
             seq,
             t_send_s: t,
             wave: [seq as f64; MAX_DIM],
+            energy_sent_j: seq as f64,
         }
     }
 
@@ -125,6 +156,7 @@ mod tests {
         for seq in [2u64, 0, 1, 4, 3, 5] {
             assert_eq!(p.offer(s(seq, seq as f64 * ts)), 0);
         }
+        assert_eq!(p.waiting(), 6);
         for k in 0..5 {
             assert_eq!(p.take(k as f64 * ts).0, None, "tick {k}");
         }
@@ -138,7 +170,9 @@ mod tests {
         assert_eq!(p.take(0.11), (None, 0)); // 6 lost
         p.offer(s(7, 0.07));
         p.offer(s(8, 0.08));
+        assert_eq!(p.waiting(), 2);
         assert_eq!(p.take(0.2), (Some(s(8, 0.08)), 1));
+        assert_eq!(p.waiting(), 0);
         assert_eq!(p.last_seq(), Some(8));
         assert_eq!(p.offer(s(7, 0.07)), 1);
     }

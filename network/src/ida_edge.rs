@@ -5,6 +5,7 @@
 use coop_agents::potentials::EdgePotential;
 use coop_agents::Vector;
 
+use crate::ledger::EndCounters;
 use crate::packet::{PayloadKind, WavePacket, MAX_DIM};
 use crate::rpbc_edge::{EdgeConfigError, ReceiveStats};
 use crate::side::Side;
@@ -39,6 +40,7 @@ pub struct IdaEdgeSide<const L: usize, P: EdgePotential<L>> {
     pending: Option<(u64, [f64; MAX_DIM])>,
     z_remote: Option<Vector<L>>,
     stats: ReceiveStats,
+    packets_sent: u64,
 }
 
 impl<const L: usize, P: EdgePotential<L>> IdaEdgeSide<L, P> {
@@ -67,6 +69,7 @@ impl<const L: usize, P: EdgePotential<L>> IdaEdgeSide<L, P> {
             pending: None,
             z_remote: None,
             stats: ReceiveStats::default(),
+            packets_sent: 0,
         })
     }
 
@@ -76,6 +79,19 @@ impl<const L: usize, P: EdgePotential<L>> IdaEdgeSide<L, P> {
     /// Receive-side counters (energies stay 0: no waves).
     pub fn stats(&self) -> &ReceiveStats {
         &self.stats
+    }
+
+    /// Everything this end counts, for the link ledger (no waves: every energy is 0).
+    pub fn counters(&self) -> EndCounters {
+        EndCounters {
+            packets_received: self.stats.packets_received,
+            packets_used: self.stats.packets_used,
+            packets_late: self.stats.packets_late,
+            packets_rejected: self.stats.packets_rejected,
+            packets_waiting: u64::from(self.pending.is_some()),
+            packets_sent: self.packets_sent,
+            ..EndCounters::default()
+        }
     }
 
     /// Take one arrived packet (kind [`PayloadKind::Coordinates`]); invalid ones are counted.
@@ -124,6 +140,7 @@ impl<const L: usize, P: EdgePotential<L>> IdaEdgeSide<L, P> {
         } else {
             Vector::<L>::zeros()
         };
+        self.packets_sent += 1;
         IdaEdgeStep {
             force,
             z_remote: self.z_remote,

@@ -9,7 +9,9 @@
 //! * [`Link`]: one directed link with [`DelayModel`], [`LossModel`], reordering and duplication.
 //! * [`reconstruction`]: zero fill, energy budget (default), the authors' WVM, and hold-last-sample
 //!   (not passive; for demonstrations).
-//! * [`ChannelLedger`] (`E_ch(k)`, docs/algorithms.md 1.3) and [`LinkLedger`] (the summary's `links`).
+//! * [`ChannelLedger`] (`E_ch(k)`, docs/algorithms.md 1.3), [`EndCounters`] (what an edge end
+//!   counts) and [`LinkLedger`] (the summary's `links`).
+//! * [`scaled_loop`]: every solution of the scaled coupling's loop, and the one taken.
 //!
 //! Everything called per step or per packet is allocation-free (`tests/no_alloc.rs`).
 //!
@@ -69,6 +71,7 @@ pub mod packet;
 pub mod playout;
 pub mod reconstruction;
 pub mod rpbc_edge;
+pub mod scaled_loop;
 pub mod scattering;
 pub mod side;
 
@@ -79,11 +82,12 @@ pub use config::{
 pub use delay::{DelayModel, DelayTrace, RandomWalkDelay};
 pub use delay_gain::DelayGain;
 pub use ida_edge::{IdaEdgeSide, IdaEdgeStep};
-pub use ledger::{ChannelLedger, LinkLedger};
+pub use ledger::{ChannelLedger, EndCounters, LinkLedger};
 pub use link::{Duplicate, Link, LinkStats, Reorder};
 pub use loss::LossModel;
 pub use packet::{PacketError, PayloadKind, WavePacket, MAX_DIM, PACKET_SIZE, PACKET_VERSION};
 pub use reconstruction::{ReconstructionKind, Reconstructor};
 pub use rpbc_edge::{EdgeConfigError, EdgeStep, ReceiveStats, RpbcEdgeSide};
+pub use scaled_loop::ProfilePiece;
 pub use scattering::{Coupling, CouplingSolve, LoopSolution, Scattering, ScatteringError};
 pub use side::Side;

@@ -36,7 +36,8 @@ pub struct Duplicate {
     pub max_extra_s: f64,
 }
 
-/// Link-side counters and energies (J, wave energy `Ts/2 |s|^2` with the sender's period).
+/// Link-side counters and energies (J, wave energy `Ts/2 |s|^2` with `Ts` the period one packet
+/// stands for, [`Link::with_packet_period`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LinkStats {
     pub packets_sent: u64,
@@ -48,6 +49,10 @@ pub struct LinkStats {
     pub packets_duplicated: u64,
     /// Packets handed to the receiver (copies included).
     pub packets_delivered: u64,
+    /// Packets in the link now (copies included), counted as they enter and leave: with the
+    /// counters above, `sent + duplicated = lost + delivered + in_flight` at every instant.
+    #[serde(default)]
+    pub packets_in_flight: u64,
     /// Energy of all sent packets (J).
     pub energy_sent_j: f64,
     /// Energy of lost packets (J).
@@ -104,14 +109,18 @@ pub struct Link {
     in_flight: BinaryHeap<InFlight>,
     capacity: usize,
     order: u64,
-    sender_period_s: f64,
+    packet_period_s: f64,
     stats: LinkStats,
 }
 
 impl Link {
+    /// Bytes of one packet slot of the in-flight buffer (allocated `capacity` times when built).
+    pub const SLOT_BYTES: usize = std::mem::size_of::<InFlight>();
+
     /// A link with the given delay and loss models, seed (for loss, reordering and duplication
-    /// draws; the delay model has its own), the sender's sample period (for packet energies,
-    /// s) and an in-flight capacity (packets beyond it are dropped and counted as overflow).
+    /// draws; the delay model has its own), the sender's sample period (the period one packet
+    /// stands for, for packet energies, s; see [`Link::with_packet_period`]) and an in-flight
+    /// capacity (packets beyond it are dropped and counted as overflow).
     pub fn new(
         delay: DelayModel,
         loss: LossModel,
@@ -128,7 +137,7 @@ impl Link {
             in_flight: BinaryHeap::with_capacity(capacity.max(1)),
             capacity: capacity.max(1),
             order: 0,
-            sender_period_s,
+            packet_period_s: sender_period_s,
             stats: LinkStats::default(),
         }
     }
@@ -157,6 +166,34 @@ impl Link {
         self
     }
 
+    /// The period one packet's wave stands for (s): its energy is `Ts_net/2 |s|^2`. A sender
+    /// with a rate transition (docs/algorithms.md 2.3) sends one packet per block of `n` control
+    /// steps, so `Ts_net = n Ts`, not its control period `Ts`; charging packets with `Ts` made
+    /// such a link's `energy_in` `n` times too small.
+    pub fn with_packet_period(mut self, packet_period_s: f64) -> Self {
+        self.packet_period_s = packet_period_s;
+        self
+    }
+
+    /// The period one packet stands for (s).
+    pub fn packet_period_s(&self) -> f64 {
+        self.packet_period_s
+    }
+
+    /// The largest delay a packet sent on this link can get (s): the delay model's bound plus
+    /// the reordering and duplication extras. A receiver that heard nothing for longer than
+    /// this (plus a sender period) after the start knows the link is silent.
+    pub fn max_delay_s(&self) -> f64 {
+        let model = match &self.delay {
+            DelayModel::Constant { delay_s } => *delay_s,
+            DelayModel::RandomWalk(w) => w.t_max_s,
+            DelayModel::Trace(t) => t.points().iter().map(|p| p.1).fold(0.0, f64::max),
+        };
+        model
+            + self.reorder.map_or(0.0, |r| r.max_extra_s)
+            + self.duplicate.map_or(0.0, |d| d.max_extra_s)
+    }
+
     /// Counters and energies so far.
     pub fn stats(&self) -> &LinkStats {
         &self.stats
@@ -172,14 +209,30 @@ impl Link {
         self.delay.last_delay_s()
     }
 
-    /// Offer `packet` to the link at sender time `t_send_s` (s).
-    pub fn send(&mut self, packet: &WavePacket, t_send_s: f64) {
+    /// The energy `packet` carries on this link (J): `Ts/2 |s|^2` at the edge's packet period for a
+    /// wave, 0 for IDA-PBC coordinates.
+    pub fn packet_energy_j(&self, packet: &WavePacket) -> f64 {
         // Only waves carry (virtual) energy; IDA-PBC coordinate packets count 0.
-        let energy_j = if packet.payload_kind() == Some(PayloadKind::Wave) {
-            0.5 * self.sender_period_s * packet.payload().iter().map(|w| w * w).sum::<f64>()
+        if packet.payload_kind() == Some(PayloadKind::Wave) {
+            0.5 * self.packet_period_s * packet.payload().iter().map(|w| w * w).sum::<f64>()
         } else {
             0.0
-        };
+        }
+    }
+
+    /// `packets` the sender sent that never reached this link (a transport queue overflowed
+    /// while a process was stopped), carrying `energy_j` in all: counted as sent and lost, so
+    /// that the ledger still balances.
+    pub fn record_lost_before_link(&mut self, packets: u64, energy_j: f64) {
+        self.stats.packets_sent += packets;
+        self.stats.packets_lost += packets;
+        self.stats.energy_sent_j += energy_j;
+        self.stats.energy_lost_j += energy_j;
+    }
+
+    /// Offer `packet` to the link at sender time `t_send_s` (s).
+    pub fn send(&mut self, packet: &WavePacket, t_send_s: f64) {
+        let energy_j = self.packet_energy_j(packet);
         self.stats.packets_sent += 1;
         self.stats.energy_sent_j += energy_j;
         let delay_s = self.delay.delay_at(t_send_s);
@@ -217,6 +270,7 @@ impl Link {
             return false;
         }
         self.order += 1;
+        self.stats.packets_in_flight += 1;
         self.in_flight.push(InFlight {
             due_s,
             order: self.order,
@@ -247,6 +301,7 @@ impl Link {
             }
             let item = self.in_flight.pop().expect("peeked");
             self.stats.packets_delivered += 1;
+            self.stats.packets_in_flight -= 1;
             if !item.copy {
                 self.stats.energy_delivered_j += item.energy_j;
             }
@@ -295,5 +350,42 @@ mod tests {
         }
         assert_eq!(link.in_flight(), 0);
         assert_eq!(link.stats().packets_delivered, 40);
+    }
+
+    #[test]
+    fn in_flight_count_balances_under_loss_duplication_and_overflow() {
+        let ts = 1e-3;
+        let mut link = Link::new(
+            DelayModel::constant(0.01),
+            LossModel::Bernoulli { p: 0.3 },
+            3,
+            ts,
+            12,
+        )
+        .with_duplicate(Duplicate {
+            probability: 0.5,
+            max_extra_s: 0.005,
+        });
+        for k in 0..200u64 {
+            let t = k as f64 * ts;
+            link.send(&packet(k, t), t);
+            link.deliver_due(t - 0.004, |_| {});
+            let s = link.stats();
+            assert_eq!(s.packets_in_flight, link.in_flight() as u64);
+            assert_eq!(
+                s.packets_sent + s.packets_duplicated,
+                s.packets_lost + s.packets_delivered + s.packets_in_flight
+            );
+        }
+        assert!(link.stats().packets_overflow > 0 && link.stats().packets_duplicated > 0);
+    }
+
+    #[test]
+    fn packets_are_charged_with_the_packet_period() {
+        let mut link = Link::one_period(1e-3).with_packet_period(1e-2);
+        link.send(&packet(0, 0.0), 0.0);
+        // 1/2 * 10 ms * (0.1^2 + 0.2^2)
+        assert!((link.stats().energy_sent_j - 0.5 * 1e-2 * 0.05).abs() < 1e-18);
+        assert_eq!(link.max_delay_s(), 1e-3);
     }
 }

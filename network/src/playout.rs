@@ -11,8 +11,17 @@
 //!
 //! Either way every packet is used at most once and only if newer than everything used before, so
 //! the passivity arguments of zero fill and the energy budget hold unchanged.
+//!
+//! A sample is also used only at a tick at or after the time it was sent (`t_send <= t_now`,
+//! on the common time base). In the simulator and in lock-step this always holds; in real time a
+//! receiver whose step runs late can find packets the sender stamped after that step. Using one
+//! would move energy across steps that the discrete channel (docs/algorithms.md 1.3) has not
+//! received yet, so it waits in the queue until the receiver's clock reaches its stamp.
 
 use crate::packet::MAX_DIM;
+
+/// Tolerance when comparing a send stamp with the receiver's clock (s), as in [`crate::link`].
+pub(crate) const STAMP_TOLERANCE_S: f64 = crate::link::DELIVERY_TOLERANCE_S;
 
 /// Largest playout depth.
 pub const MAX_PLAYOUT_DEPTH: u32 = 15;
@@ -24,6 +33,8 @@ pub struct Sample {
     pub seq: u64,
     pub t_send_s: f64,
     pub wave: [f64; MAX_DIM],
+    /// The sender's cumulative sent energy with this packet (J).
+    pub energy_sent_j: f64,
 }
 
 /// Fixed-capacity queue of arrived, unused samples.
@@ -59,59 +70,104 @@ impl Playout {
             .min_by_key(|&i| self.slots[i].map_or(u64::MAX, |s| s.seq))
     }
 
+    /// Samples buffered now: arrived, neither used nor dropped yet.
+    pub fn waiting(&self) -> u64 {
+        u64::from(self.queued())
+    }
+
     fn queued(&self) -> u32 {
         self.slots.iter().filter(|s| s.is_some()).count() as u32
     }
 
-    /// Offer an arrived sample; returns how many samples became unusable (the offered one if it
-    /// is stale or a duplicate, or ones it displaced).
-    pub fn offer(&mut self, sample: Sample) -> u64 {
+    /// Whether `sample` may be used at a tick at `t_now_s` (s).
+    fn due(sample: &Sample, t_now_s: f64) -> bool {
+        sample.t_send_s <= t_now_s + STAMP_TOLERANCE_S
+    }
+
+    /// The newest queued sample that is due at `t_now_s`, if any.
+    fn newest_due(&self, t_now_s: f64) -> Option<usize> {
+        (0..SLOTS)
+            .filter(|&i| self.slots[i].is_some_and(|s| Self::due(&s, t_now_s)))
+            .max_by_key(|&i| self.slots[i].map_or(0, |s| s.seq))
+    }
+
+    /// Offer an arrived sample, with `t_now_s` (s) the receiver's clock at its latest step;
+    /// returns how many samples became unusable (the offered one if it is stale or a
+    /// duplicate, or ones it displaced).
+    ///
+    /// A full queue of samples that are all stamped after `t_now_s` keeps the oldest ones: they
+    /// are due first, so a receiver that runs behind its sender is never starved.
+    pub fn offer(&mut self, sample: Sample, t_now_s: f64) -> u64 {
         if self.last_seq.is_some_and(|last| sample.seq <= last)
             || self.slots.iter().flatten().any(|s| s.seq == sample.seq)
         {
             return 1;
         }
-        if self.depth == 0 {
-            // Newest wins: keep one slot.
-            return match &mut self.slots[0] {
-                Some(held) if held.seq > sample.seq => 1,
-                Some(held) => {
-                    *held = sample;
-                    1
+        let mut displaced = 0;
+        if self.depth == 0 && Self::due(&sample, t_now_s) {
+            // Newest wins among the samples that are due: at most one of them stays queued.
+            if let Some(i) = self.newest_due(t_now_s) {
+                let held = self.slots[i].expect("occupied");
+                if held.seq > sample.seq {
+                    return 1;
                 }
-                slot @ None => {
-                    *slot = Some(sample);
-                    0
-                }
-            };
+                self.slots[i] = None;
+                displaced = 1;
+            }
         }
         if let Some(free) = self.slots.iter().position(|s| s.is_none()) {
             self.slots[free] = Some(sample);
-            return 0;
+            return displaced;
         }
-        // Full: drop the oldest of queue + offered.
         let i = self.oldest().expect("full queue");
-        if self.slots[i].is_some_and(|s| s.seq < sample.seq) {
+        let oldest = self.slots[i].expect("occupied");
+        if Self::due(&oldest, t_now_s) && oldest.seq < sample.seq {
+            // Full: drop the oldest of queue + offered.
             self.slots[i] = Some(sample);
         }
-        1
+        displaced + 1
     }
 
-    /// The sample to use at this tick, if any, and how many queued samples were dropped.
-    pub fn take(&mut self) -> (Option<Sample>, u64) {
+    /// The sample to use at the tick at `t_now_s` (s), if any, and how many queued samples
+    /// were dropped. Samples stamped after `t_now_s` stay queued (see the module docs).
+    pub fn take(&mut self, t_now_s: f64) -> (Option<Sample>, u64) {
+        if self.depth == 0 {
+            // Newest due sample wins; older due ones are superseded.
+            let Some(i) = self.newest_due(t_now_s) else {
+                return (None, 0);
+            };
+            let newest = self.slots[i].take().expect("occupied");
+            let mut dropped = 0;
+            for slot in self.slots.iter_mut() {
+                if slot.is_some_and(|s| s.seq < newest.seq) {
+                    *slot = None;
+                    dropped += 1;
+                }
+            }
+            self.last_seq = Some(newest.seq);
+            return (Some(newest), dropped);
+        }
         let Some(i) = self.oldest() else {
             return (None, 0);
         };
         let oldest = self.slots[i].expect("occupied");
+        if !Self::due(&oldest, t_now_s) {
+            // Every queued sample is as new or newer (one sender stamps in sequence order).
+            return (None, 0);
+        }
         let in_order = self.last_seq.is_none_or(|last| oldest.seq == last + 1);
-        if self.depth > 0 && !in_order && self.queued() <= self.depth {
+        if !in_order && self.queued() <= self.depth {
             return (None, 0); // wait for the hole to fill
         }
         self.slots[i] = None;
         self.last_seq = Some(oldest.seq);
         let mut dropped = 0;
+        // Bound the latency: at most `depth` due samples stay queued (ones not yet due wait).
         while self.queued() > self.depth {
             let j = self.oldest().expect("queued");
+            if !self.slots[j].is_some_and(|s| Self::due(&s, t_now_s)) {
+                break;
+            }
             // Dropped samples count as consumed, so the next queued one is in order.
             self.last_seq = self.slots[j].map(|s| s.seq);
             self.slots[j] = None;
@@ -130,48 +186,84 @@ mod tests {
             seq,
             t_send_s: 0.0,
             wave: [seq as f64; MAX_DIM],
+            energy_sent_j: seq as f64,
         }
     }
 
     #[test]
     fn depth_zero_is_newest_wins() {
         let mut p = Playout::new(0);
-        assert_eq!(p.offer(s(3)), 0);
-        assert_eq!(p.offer(s(5)), 1);
-        assert_eq!(p.offer(s(4)), 1);
-        assert_eq!(p.take(), (Some(s(5)), 0));
-        assert_eq!(p.offer(s(4)), 1); // stale
-        assert_eq!(p.take(), (None, 0));
+        assert_eq!(p.offer(s(3), 0.0), 0);
+        assert_eq!(p.offer(s(5), 0.0), 1);
+        assert_eq!(p.offer(s(4), 0.0), 1);
+        assert_eq!(p.take(0.0), (Some(s(5)), 0));
+        assert_eq!(p.offer(s(4), 0.0), 1); // stale
+        assert_eq!(p.take(0.0), (None, 0));
+    }
+
+    #[test]
+    fn a_sample_stamped_after_the_tick_waits_for_its_time() {
+        for depth in [0, 2] {
+            let mut p = Playout::new(depth);
+            p.offer(
+                Sample {
+                    t_send_s: 0.005,
+                    ..s(1)
+                },
+                0.0,
+            );
+            assert_eq!(p.take(0.004), (None, 0), "depth {depth}");
+            assert_eq!(p.waiting(), 1);
+            assert_eq!(p.take(0.005).0.map(|x| x.seq), Some(1), "depth {depth}");
+        }
+    }
+
+    #[test]
+    fn a_receiver_far_behind_keeps_the_oldest_waiting_samples() {
+        let at = |seq: u64| Sample {
+            t_send_s: seq as f64,
+            ..s(seq)
+        };
+        for depth in [0, 2] {
+            let mut p = Playout::new(depth);
+            for seq in 10..10 + SLOTS as u64 {
+                assert_eq!(p.offer(at(seq), 0.0), 0);
+            }
+            // Full of samples not yet due: the newest offered one is refused.
+            assert_eq!(p.offer(at(100), 0.0), 1);
+            assert_eq!(p.take(9.0), (None, 0));
+            assert_eq!(p.take(10.5).0.map(|x| x.seq), Some(10), "depth {depth}");
+        }
     }
 
     #[test]
     fn playout_plays_in_order_waits_for_holes_and_bounds_latency() {
         let mut p = Playout::new(2);
-        p.offer(s(0));
-        assert_eq!(p.take().0, Some(s(0)));
+        p.offer(s(0), 0.0);
+        assert_eq!(p.take(0.0).0, Some(s(0)));
         // 1 is late: 2 arrives first; wait (only 1 queued <= depth).
-        p.offer(s(2));
-        assert_eq!(p.take(), (None, 0));
-        p.offer(s(1));
-        p.offer(s(3));
-        assert_eq!(p.take().0, Some(s(1)));
-        assert_eq!(p.take().0, Some(s(2)));
+        p.offer(s(2), 0.0);
+        assert_eq!(p.take(0.0), (None, 0));
+        p.offer(s(1), 0.0);
+        p.offer(s(3), 0.0);
+        assert_eq!(p.take(0.0).0, Some(s(1)));
+        assert_eq!(p.take(0.0).0, Some(s(2)));
         // Duplicate and stale are refused.
-        assert_eq!(p.offer(s(3)), 1);
-        assert_eq!(p.offer(s(2)), 1);
+        assert_eq!(p.offer(s(3), 0.0), 1);
+        assert_eq!(p.offer(s(2), 0.0), 1);
         // A hole that never fills: 4 lost; 5, 6, 7 queue up beyond depth -> skip.
-        assert_eq!(p.take().0, Some(s(3)));
-        p.offer(s(5));
-        p.offer(s(6));
-        assert_eq!(p.take(), (None, 0));
-        p.offer(s(7));
-        assert_eq!(p.take(), (Some(s(5)), 0));
+        assert_eq!(p.take(0.0).0, Some(s(3)));
+        p.offer(s(5), 0.0);
+        p.offer(s(6), 0.0);
+        assert_eq!(p.take(0.0), (None, 0));
+        p.offer(s(7), 0.0);
+        assert_eq!(p.take(0.0), (Some(s(5)), 0));
         // Too many queued: play the oldest, drop down to depth.
         for q in 8..12 {
-            p.offer(s(q));
+            p.offer(s(q), 0.0);
         }
-        assert_eq!(p.take(), (Some(s(6)), 3));
-        assert_eq!(p.take().0, Some(s(10)));
+        assert_eq!(p.take(0.0), (Some(s(6)), 3));
+        assert_eq!(p.take(0.0).0, Some(s(10)));
         assert_eq!(p.last_seq(), Some(10));
     }
 }

@@ -6,8 +6,9 @@ use coop_agents::Vector;
 
 use crate::delay_gain::DelayGain;
 use crate::fixed_playout::FixedPlayout;
+use crate::ledger::EndCounters;
 use crate::packet::{PacketError, PayloadKind, WavePacket, MAX_DIM};
-use crate::playout::{Playout, Sample, MAX_PLAYOUT_DEPTH};
+use crate::playout::{Playout, Sample, MAX_PLAYOUT_DEPTH, STAMP_TOLERANCE_S};
 use crate::reconstruction::{Reconstruct, ReconstructInput, ReconstructionKind, Reconstructor};
 use crate::scattering::{CouplingSolve, Scattering};
 use crate::side::Side;
@@ -69,6 +70,9 @@ pub struct EdgeStep<const L: usize> {
     pub s_hat_in: Vector<L>,
     /// Power into the channel at this port, `1/2 (|s_out|^2 - |s_hat_in|^2) = -tau^T r_virtual` (W).
     pub power_in_w: f64,
+    /// Energy into the channel this step, `Ts/2 |s_out|^2 - Ts/2 |s_hat_in|^2` with this side's
+    /// control period `Ts` (J): what [`ChannelLedger::add`](crate::ChannelLedger::add) sums.
+    pub energy_in_j: f64,
     /// Whether a new packet was used this step.
     pub fresh: bool,
     /// Whether the coupling loop converged (always for the quadratic coupling).
@@ -98,6 +102,11 @@ pub struct RpbcEdgeSide<const L: usize, P: CouplingSolve<L>> {
     delay_gain: Option<DelayGain>,
     // Receive state (2.1).
     playout: Playout,
+    // The time of the latest step (s), and the energy of packets stamped after it: `E_known`
+    // takes a packet's energy only once this side's clock has reached its stamp (see
+    // [`crate::playout`]), `(newest stamp, its cumulative energy)`.
+    t_last_step_s: f64,
+    known_pending: Option<(f64, f64)>,
     fixed_playout: Option<FixedPlayout>,
     stats: ReceiveStats,
     // The wave in use for the current rate-transition block.
@@ -107,6 +116,14 @@ pub struct RpbcEdgeSide<const L: usize, P: CouplingSolve<L>> {
     sum_out: Vector<L>,
     sum_sq_out: Vector<L>,
     energy_sent_j: f64,
+    packets_sent: u64,
+    // Port-level energies (docs/algorithms.md 1.3): emitted `Ts/2 |s_out|^2` and released
+    // `Ts/2 |s_hat|^2` per control step.
+    energy_emitted_j: f64,
+    energy_released_j: f64,
+    // Loop samples with several solutions, and the profile piece taken (scaled coupling).
+    loop_multiple: u64,
+    loop_taken: [u64; 3],
     warm_start: Option<Vector<L>>,
 }
 
@@ -149,6 +166,8 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
             reconstruction: Reconstructor::new(reconstruction),
             delay_gain: None,
             playout: Playout::new(0),
+            t_last_step_s: f64::NEG_INFINITY,
+            known_pending: None,
             fixed_playout: None,
             stats: ReceiveStats::default(),
             s_hat: Vector::<L>::zeros(),
@@ -156,6 +175,11 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
             sum_out: Vector::<L>::zeros(),
             sum_sq_out: Vector::<L>::zeros(),
             energy_sent_j: 0.0,
+            packets_sent: 0,
+            energy_emitted_j: 0.0,
+            energy_released_j: 0.0,
+            loop_multiple: 0,
+            loop_taken: [0; 3],
             warm_start: None,
         })
     }
@@ -233,6 +257,29 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
     pub fn energy_sent_j(&self) -> f64 {
         self.energy_sent_j
     }
+    /// Everything this end counts, for the link ledger (see [`EndCounters`]).
+    pub fn counters(&self) -> EndCounters {
+        let waiting = match &self.fixed_playout {
+            Some(f) => f.waiting(),
+            None => self.playout.waiting(),
+        };
+        EndCounters {
+            packets_received: self.stats.packets_received,
+            packets_used: self.stats.packets_used,
+            packets_late: self.stats.packets_late,
+            packets_rejected: self.stats.packets_rejected,
+            packets_waiting: waiting,
+            // Drops happen in a transport before the end, which only its owner can count.
+            packets_dropped: 0,
+            energy_drawn_j: self.stats.energy_used_j,
+            energy_released_j: self.energy_released_j,
+            packets_sent: self.packets_sent,
+            energy_sent_j: self.energy_sent_j,
+            energy_emitted_j: self.energy_emitted_j,
+            loop_multiple: self.loop_multiple,
+            loop_taken: self.loop_taken,
+        }
+    }
     /// The sequence number of the last packet used, if any.
     pub fn last_seq(&self) -> Option<u64> {
         match &self.fixed_playout {
@@ -256,15 +303,23 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
             self.stats.rejected_by_reason[e.code()] += 1;
             return;
         }
-        self.stats.energy_known_j = self.stats.energy_known_j.max(packet.energy_sent_j);
+        if packet.t_send_s <= self.t_last_step_s + STAMP_TOLERANCE_S {
+            self.stats.energy_known_j = self.stats.energy_known_j.max(packet.energy_sent_j);
+        } else if self
+            .known_pending
+            .is_none_or(|(_, e)| packet.energy_sent_j > e)
+        {
+            self.known_pending = Some((packet.t_send_s, packet.energy_sent_j));
+        }
         let sample = Sample {
             seq: packet.seq,
             t_send_s: packet.t_send_s,
             wave: packet.wave,
+            energy_sent_j: packet.energy_sent_j,
         };
         self.stats.packets_late += match self.fixed_playout.as_mut() {
             Some(f) => f.offer(sample),
-            None => self.playout.offer(sample),
+            None => self.playout.offer(sample, self.t_last_step_s),
         };
     }
 
@@ -272,6 +327,13 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
     pub fn step(&mut self, k: u64, t_s: f64, r_i: &Vector<L>) -> EdgeStep<L> {
         let n = self.steps_per_packet as u64;
         let phase = k % n;
+        self.t_last_step_s = t_s;
+        if let Some((t_send_s, energy_j)) = self.known_pending {
+            if t_send_s <= t_s + STAMP_TOLERANCE_S {
+                self.stats.energy_known_j = self.stats.energy_known_j.max(energy_j);
+                self.known_pending = None;
+            }
+        }
         let ts_net = self.network_period_s();
         if phase == 0 {
             self.start_block(t_s, r_i, ts_net);
@@ -310,10 +372,22 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
                 r_hat: r_virtual,
                 iterations: 0,
                 converged: false,
+                solutions: 1,
+                piece: None,
             }
         };
+        if solution.solutions > 1 {
+            self.loop_multiple += 1;
+            if let Some(piece) = solution.piece {
+                self.loop_taken[piece as usize] += 1;
+            }
+        }
         let s_out = solution.s_out;
         let power_in_w = 0.5 * (s_out.norm_squared() - self.s_hat.norm_squared());
+        let emitted_j = 0.5 * self.ts_s * s_out.norm_squared();
+        let released_j = 0.5 * self.ts_s * self.s_hat.norm_squared();
+        self.energy_emitted_j += emitted_j;
+        self.energy_released_j += released_j;
         self.sum_out += s_out;
         self.sum_sq_out += s_out.component_mul(&s_out);
         let packet = if phase == n - 1 {
@@ -327,6 +401,7 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
                 })
             };
             self.energy_sent_j += 0.5 * ts_net * s_net.norm_squared();
+            self.packets_sent += 1;
             self.sum_out = Vector::<L>::zeros();
             self.sum_sq_out = Vector::<L>::zeros();
             Some(WavePacket::new(
@@ -347,6 +422,7 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
             s_out,
             s_hat_in: self.s_hat,
             power_in_w,
+            energy_in_j: emitted_j - released_j,
             fresh: self.fresh_in_block && phase == 0,
             converged: solution.converged,
             packet,
@@ -357,11 +433,12 @@ impl<const L: usize, P: CouplingSolve<L>> RpbcEdgeSide<L, P> {
     fn start_block(&mut self, t_s: f64, r_i: &Vector<L>, ts_net: f64) {
         let (sample, dropped) = match self.fixed_playout.as_mut() {
             Some(f) => f.take(t_s),
-            None => self.playout.take(),
+            None => self.playout.take(t_s),
         };
         self.stats.packets_late += dropped;
         let fresh = sample.map(|p| {
             self.stats.packets_used += 1;
+            self.stats.energy_known_j = self.stats.energy_known_j.max(p.energy_sent_j);
             let gain = match self.delay_gain.as_mut() {
                 Some(g) => g.update(p.t_send_s, t_s),
                 None => 1.0,

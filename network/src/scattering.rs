@@ -15,6 +15,7 @@
 use coop_agents::potentials::{EdgePotential, Quadratic, Scaled};
 use coop_agents::{Matrix, Vector};
 
+use crate::scaled_loop::{self, ProfilePiece};
 use crate::side::Side;
 
 /// Why a scattering transformation cannot be built.
@@ -50,6 +51,12 @@ pub struct LoopSolution<const L: usize> {
     /// relations (25)/(26) and the power identity hold exactly in any case: `r_virtual` is always
     /// recomputed from `s_in` and `tau`.
     pub converged: bool,
+    /// How many solutions the loop has at this sample: 1 where it is unique by construction
+    /// (the quadratic coupling, or Newton without enumeration), all of them for the scaled
+    /// coupling ([`crate::scaled_loop`]).
+    pub solutions: u8,
+    /// Scaled coupling: the piece of the profile the solution taken lies on.
+    pub piece: Option<ProfilePiece>,
 }
 
 /// Newton iteration limit of [`Scattering::solve`].
@@ -101,7 +108,7 @@ impl<const L: usize> Scattering<L> {
 
     /// Right-hand side `g` of the loop equation `grad V(x) + B x = g` in `x = r_hat`, with
     /// `g = sigma sqrt(2b) s_in - b (r_i + r*)`.
-    fn loop_rhs(
+    pub(crate) fn loop_rhs(
         &self,
         side: Side,
         s_in: &Vector<L>,
@@ -132,6 +139,8 @@ impl<const L: usize> Scattering<L> {
             r_hat,
             iterations,
             converged,
+            solutions: 1,
+            piece: None,
         }
     }
 
@@ -287,7 +296,33 @@ impl<const L: usize> CouplingSolve<L> for Quadratic<L> {
     }
 }
 
-impl<const L: usize> CouplingSolve<L> for Scaled {}
+/// The scaled coupling: every solution of the loop is enumerated ([`scaled_loop::solutions`]),
+/// the stable one with the smallest `|r_hat|` is taken (docs/algorithms.md 1.2: the branch that
+/// connects to consensus) and polished by [`Scattering::solve`] from there. The warm start is
+/// used only when the enumeration has nothing (non-finite input).
+impl<const L: usize> CouplingSolve<L> for Scaled {
+    fn solve_loop(
+        &self,
+        st: &Scattering<L>,
+        side: Side,
+        s_in: &Vector<L>,
+        r_i: &Vector<L>,
+        r_star: &Vector<L>,
+        warm_start: Option<&Vector<L>>,
+    ) -> LoopSolution<L> {
+        let g = st.loop_rhs(side, s_in, r_i, r_star);
+        let all = scaled_loop::solutions(self, st.impedance(), &g);
+        let start = all.chosen();
+        let mut solution = st.solve(side, s_in, r_i, r_star, self, start.as_ref().or(warm_start));
+        solution.solutions = all.len().max(1) as u8;
+        solution.piece = Some(ProfilePiece::at(
+            solution.r_hat.norm(),
+            self.profile.r,
+            self.profile.r_w,
+        ));
+        solution
+    }
+}
 
 /// The couplings a scenario can choose, as one type (so an edge need not be generic over it).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -179,8 +179,8 @@ proptest! {
         prop_assert!(min_seen >= -1e-12, "E_ch went to {min_seen}");
         prop_assert!(ledger.min_energy_j() >= -1e-12);
         // Without loss, E_ch = energy in flight (one packet per direction) + held back.
-        let to_j = LinkLedger::from_parts("i", "j", ij.stats(), j.stats());
-        let to_i = LinkLedger::from_parts("j", "i", ji.stats(), i.stats());
+        let to_j = LinkLedger::from_parts("i", "j", ij.stats(), &i.counters(), &j.counters());
+        let to_i = LinkLedger::from_parts("j", "i", ji.stats(), &j.counters(), &i.counters());
         prop_assert!(to_j.stored_j() >= -1e-12 && to_i.stored_j() >= -1e-12);
         let stored = to_j.stored_j() + to_i.stored_j();
         prop_assert!((stored - ledger.energy_j()).abs() <= 1e-9 * (1.0 + stored.abs()), "{stored} vs {}", ledger.energy_j());

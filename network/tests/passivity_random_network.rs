@@ -153,7 +153,7 @@ fn two_sided_min_ech(
     seed: u64,
     steps: u64,
     playout: u32,
-) -> (f64, LinkLedger, LinkLedger) {
+) -> (f64, f64, LinkLedger, LinkLedger) {
     let st = Scattering::new(b).unwrap();
     let q = Quadratic::new(gain);
     let side = |s: Side, id| {
@@ -178,15 +178,16 @@ fn two_sided_min_ech(
         }
         let si = i.step(k, t, &r_i);
         let sj = j.step(k, t, &r_j);
-        ledger.record(TS, si.power_in_w);
-        ledger.record(TS, sj.power_in_w);
+        ledger.add(si.energy_in_j);
+        ledger.add(sj.energy_in_j);
         l_ij.send(&si.packet.unwrap(), t);
         l_ji.send(&sj.packet.unwrap(), t);
     }
     (
         ledger.min_energy_j(),
-        LinkLedger::from_parts("i", "j", l_ij.stats(), j.stats()),
-        LinkLedger::from_parts("j", "i", l_ji.stats(), i.stats()),
+        ledger.energy_j(),
+        LinkLedger::from_parts("i", "j", l_ij.stats(), &i.counters(), &j.counters()),
+        LinkLedger::from_parts("j", "i", l_ji.stats(), &j.counters(), &i.counters()),
     )
 }
 
@@ -219,9 +220,17 @@ proptest! {
         b in (0.2..20.0f64, 0.2..20.0f64), gain in (0.5..10.0f64, 0.5..10.0f64),
         amp in 0.001..0.5f64, seed in any::<u64>(), playout in 0u32..5,
     ) {
-        let (min_ech, to_j, to_i) = two_sided_min_ech(&ij, &ji, kind, V2::new(b.0, b.1), V2::new(gain.0, gain.1), amp, seed, 60, playout);
+        let (min_ech, ech, to_j, to_i) = two_sided_min_ech(&ij, &ji, kind, V2::new(b.0, b.1), V2::new(gain.0, gain.1), amp, seed, 60, playout);
         prop_assert!(min_ech >= -1e-12, "{kind:?}: E_ch reached {min_ech}");
         prop_assert!(to_j.stored_j() >= -1e-12 && to_i.stored_j() >= -1e-12);
+        // The ledger balances under every delay, loss, reordering and duplication, and agrees
+        // with the channel energy.
+        let stored = to_j.stored_j() + to_i.stored_j();
+        prop_assert!((stored - ech).abs() <= 1e-12 * (1.0 + ech.abs()), "ledger {stored} vs E_ch {ech}");
+        for l in [&to_j, &to_i] {
+            prop_assert_eq!(l.packets_unaccounted, 0, "{:?}", l);
+            prop_assert!(l.energy_unaccounted_j.abs() <= 1e-12 * (1.0 + l.energy_in_j), "{:?}", l);
+        }
     }
 }
 

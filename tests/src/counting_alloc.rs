@@ -19,6 +19,13 @@ thread_local! {
 fn count() {
     if ARMED.with(|a| a.get()) {
         COUNT.with(|c| c.set(c.get() + 1));
+        // `COOP_ALLOC_TRACE=1`: where the first counted allocation came from (disarmed while
+        // the backtrace, which allocates, is taken and printed).
+        if COUNT.with(|c| c.get()) == 1 && std::env::var_os("COOP_ALLOC_TRACE").is_some() {
+            ARMED.with(|a| a.set(false));
+            eprintln!("{}", std::backtrace::Backtrace::force_capture());
+            ARMED.with(|a| a.set(true));
+        }
     }
 }
 

@@ -151,7 +151,7 @@ fn ctrl_c_of_the_launcher_closes_the_recording() {
     kill(run.child.id(), "INT");
     let (status, err) = run.finish(Duration::from_secs(20));
     assert!(!status.success());
-    assert!(err.contains("interrupted"), "{err}");
+    assert!(err.contains("stopped by"), "{err}");
     let rec = RecordedRun::open(&mcap).unwrap();
     assert!(rec.complete, "MCAP not finished: {:?}", rec.stopped_early);
 }

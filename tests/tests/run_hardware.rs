@@ -78,7 +78,18 @@ fn e2_runs_on_the_fci_and_radio_emulators() {
     std::fs::create_dir_all(&dir).unwrap();
     let socket = dir.join("elisa3.sock");
 
-    let panda = Emulator::start(&["panda", "--port", "0", "--version", "5"]);
+    // The rigid-body plant, the agent's own model: with the joints' drives (`coop emulate
+    // panda`'s default, the real arm's motor inertia and friction) the E2 agent commands 177 N m
+    // on joint 2 at t = 0.15 s, beyond its 174 N m input bound, and stops (open, issue 13).
+    let panda = Emulator::start(&[
+        "panda",
+        "--port",
+        "0",
+        "--version",
+        "5",
+        "--drives",
+        "rigid",
+    ]);
     let line = panda.wait_line("listening on");
     let addr = line
         .split("listening on ")

@@ -11,7 +11,7 @@
 //! of the network potential (eq. 24) with respect to this agent's coordinates.
 
 use super::subtask::{NoSubtask, SubtaskPotential};
-use crate::model::{Matrix, MechanicalModel, Vector};
+use crate::model::{Matrix, MechanicalModel, ModelTerms, Vector};
 
 /// A single-agent IDA-PBC solution for model `Mo`.
 pub trait IdaPbcSolution<
@@ -49,7 +49,8 @@ pub struct IdaPrepared<const N: usize, const M: usize, const L: usize> {
     pub p: Vector<N>,
     pub z: Vector<L>,
     pub z_dot: Vector<L>,
-    jac: Matrix<L, N>,
+    /// The model's terms at `(q, q_dot)`, reused by [`IdaPbc::torque`].
+    terms: ModelTerms<N, L>,
 }
 
 impl<const N: usize, const M: usize, const L: usize> IdaPrepared<N, M, L> {
@@ -80,7 +81,8 @@ impl<S> IdaPbc<S> {
         Self { solution }
     }
 
-    /// Step 1: measure. Computes `z`, `z_dot` and `p`.
+    /// Step 1: measure. Computes `z`, `z_dot` and `p`, and every model term the torque needs in
+    /// one [`MechanicalModel::terms`] call (one pass of a model's kinematics).
     pub fn prepare<const N: usize, const M: usize, const L: usize, Mo>(
         &self,
         model: &Mo,
@@ -90,14 +92,14 @@ impl<S> IdaPbc<S> {
     where
         Mo: MechanicalModel<N, M, L>,
     {
-        let jac = model.jacobian(q);
+        let terms = model.terms(q, q_dot);
         IdaPrepared {
             q: *q,
             q_dot: *q_dot,
-            p: model.mass_matrix(q) * q_dot,
-            z: model.end_effector(q),
-            z_dot: jac * q_dot,
-            jac,
+            p: terms.mass * q_dot,
+            z: terms.z,
+            z_dot: terms.jac * q_dot,
+            terms,
         }
     }
 
@@ -116,12 +118,13 @@ impl<S> IdaPbc<S> {
         let sol = &self.solution;
         let f_pinv = sol.input_pseudo_inverse(model, q);
         let f = model.input_matrix(q);
-        let coop = prepared.jac.transpose() * dvc_dz;
+        let terms = &prepared.terms;
+        let coop = terms.jac.transpose() * dvc_dz;
         let dvs = sol.local_potential_gradient(q);
         if sol.is_gravity_compensation() {
             // Md = M, J2 = 0: tau = F^+ (dV/dq - dVs/dq - J^T dVc/dz) - Kv F^T q_dot.
             let y_d = f.transpose() * q_dot;
-            let tau = f_pinv * (model.potential_gradient(q) - dvs - coop) - sol.damping() * y_d;
+            let tau = f_pinv * (terms.dv_dq - dvs - coop) - sol.damping() * y_d;
             let hd_local = 0.5 * q_dot.dot(p) + sol.local_potential(q);
             return IdaStep { tau, hd_local, y_d };
         }
@@ -138,12 +141,8 @@ impl<S> IdaPbc<S> {
         };
         let u = md_chol.solve(p); // Md^-1 p
         let dhd = sol.desired_kinetic_gradient(model, q, p) + dvs + coop;
-        let m_inv_dhd = model
-            .mass_matrix(q)
-            .cholesky()
-            .map(|c| c.solve(&dhd))
-            .unwrap_or(dhd);
-        let x = model.hamiltonian_gradient(q, q_dot) - md * m_inv_dhd + sol.gyroscopic(q, p) * u;
+        let m_inv_dhd = terms.mass.cholesky().map(|c| c.solve(&dhd)).unwrap_or(dhd);
+        let x = terms.dh_dq - md * m_inv_dhd + sol.gyroscopic(q, p) * u;
         let y_d = f.transpose() * u;
         let tau = f_pinv * x - sol.damping() * y_d;
         IdaStep {

@@ -43,9 +43,8 @@ impl<const L: usize, const N: usize> RightPseudoInverse<L, N> {
         let gram = jac * jac.transpose();
         let eigen_min = smallest_eigenvalue(gram).max(0.0);
         let sigma_min = eigen_min.sqrt();
-        // Written so that a NaN smallest singular value also takes the damped branch.
-        #[allow(clippy::neg_cmp_op_on_partial_ord)]
-        let damped = !(sigma_min >= guard.threshold);
+        // Damped also when either is NaN.
+        let damped = sigma_min < guard.threshold || sigma_min.is_nan() || guard.threshold.is_nan();
         let regularised = if damped {
             gram + Matrix::<L, L>::identity() * (guard.damping * guard.damping)
         } else {
@@ -87,10 +86,21 @@ impl<const L: usize, const N: usize> RightPseudoInverse<L, N> {
     }
 }
 
-/// Smallest eigenvalue of a symmetric matrix by cyclic Jacobi rotations (fixed size, no
-/// allocation; exact after one rotation for 2 x 2). nalgebra's `SymmetricEigen` needs typenum
+/// Smallest eigenvalue of a symmetric matrix: in closed form for 2 x 2, else by cyclic Jacobi
+/// rotations (fixed size, no allocation). nalgebra's `SymmetricEigen` needs typenum
 /// dimensions, which const-generic code cannot name.
 fn smallest_eigenvalue<const L: usize>(mut a: Matrix<L, L>) -> f64 {
+    if L == 2 {
+        // Closed form (the planar cooperative space): lambda_max = mean + radius has no
+        // cancellation, and lambda_min = det / lambda_max.
+        let (p, q, r) = (a[(0, 0)], a[(0, 1)], a[(1, 1)]);
+        let lambda_max = 0.5 * (p + r) + (0.25 * (p - r) * (p - r) + q * q).sqrt();
+        return if lambda_max > 0.0 {
+            (p * r - q * q) / lambda_max
+        } else {
+            lambda_max
+        };
+    }
     for _sweep in 0..30 {
         let mut off = 0.0;
         for p in 0..L {

@@ -48,6 +48,12 @@ impl<const N: usize, const M: usize, const L: usize, Mo: MechanicalModel<N, M, L
     fn hamiltonian_gradient(&self, q: &Vector<N>, q_dot: &Vector<N>) -> Vector<N> {
         self.inner.hamiltonian_gradient(q, q_dot)
     }
+    fn velocity(&self, q: &Vector<N>, p: &Vector<N>) -> Vector<N> {
+        self.inner.velocity(q, p)
+    }
+    fn velocity_and_gradient(&self, q: &Vector<N>, p: &Vector<N>) -> (Vector<N>, Vector<N>) {
+        self.inner.velocity_and_gradient(q, p)
+    }
     fn terms(&self, q: &Vector<N>, q_dot: &Vector<N>) -> ModelTerms<N, L> {
         let mut t = self.inner.terms(q, q_dot);
         t.z += self.offset;

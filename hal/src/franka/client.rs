@@ -5,8 +5,13 @@
 //! **without gravity**; the robot adds its own gravity and friction compensation. A controller
 //! written for the full model `M q_ddot + C q_dot + g = tau` must send `tau - g(q)`.
 //!
-//! The 1 kHz path ([`Robot::read_control`], [`Robot::write_control`]) allocates nothing and makes
-//! only socket calls and clock reads.
+//! Besides torque control, every motion generator of the robot runs through the same Move
+//! ([`Robot::start_motion`], [`Robot::write_motion`], [`Robot::control_motion`]): joint position
+//! or velocity, Cartesian pose or velocity, each with the robot's joint or Cartesian impedance
+//! controller or with the client's torques (libfranka's `control(torque_cb, motion_cb)`).
+//!
+//! The 1 kHz path ([`Robot::read_control`], [`Robot::write_control`], [`Robot::write_motion`])
+//! allocates nothing and makes only socket calls and clock reads.
 
 use std::net::{SocketAddr, TcpStream, ToSocketAddrs, UdpSocket};
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
@@ -14,6 +19,7 @@ use std::time::{Duration, Instant};
 
 use super::error::FrankaError;
 use super::limits::{ControlDefaults, JointLimits, PANDA_LIMITS};
+use super::motion::{ControllerChoice, GeneratorMode, MotionStep, MotionTarget};
 use super::realtime::{set_current_thread_fifo, RealtimeConfig};
 use super::tcp_channel::TcpChannel;
 use super::torque_guard::{GuardStats, TorqueGuard};
@@ -85,6 +91,10 @@ struct ActiveMotion {
     move_id: u32,
     generator: MotionGeneratorState,
     controller: ControllerModeState,
+    /// The client's generator (`None` for torque-only control, also in v5 where the robot runs
+    /// a zero joint-velocity generator for it).
+    mode: Option<GeneratorMode>,
+    external: bool,
     /// message_id of the previous control read; `None` before the first.
     last_read_id: Option<u64>,
     last_command: RobotCommand,
@@ -390,6 +400,46 @@ impl Robot {
     /// v10 generator None), wait for MotionStarted and for the state to show the modes.
     /// Returns the first state of the motion.
     pub fn start_torque_control(&mut self) -> Result<RobotState, FrankaError> {
+        let request = MoveRequest::torque_control(self.version);
+        let generator = match self.version {
+            ProtocolVersion::V5 => MotionGeneratorState::JointVelocity,
+            ProtocolVersion::V10 => MotionGeneratorState::None,
+        };
+        self.start_move(
+            request,
+            generator,
+            ControllerModeState::ExternalController,
+            None,
+        )
+    }
+
+    /// Start a motion generator with the robot's impedance controller or the client's torques
+    /// (`ControllerChoice::External`). Returns the first state of the motion.
+    pub fn start_motion(
+        &mut self,
+        generator: GeneratorMode,
+        controller: ControllerChoice,
+    ) -> Result<RobotState, FrankaError> {
+        let request = MoveRequest {
+            controller_mode: controller.request(),
+            motion_generator_mode: generator.request(),
+            ..MoveRequest::torque_control(self.version)
+        };
+        self.start_move(
+            request,
+            generator.state(),
+            controller.state(),
+            Some(generator),
+        )
+    }
+
+    fn start_move(
+        &mut self,
+        request: MoveRequest,
+        generator: MotionGeneratorState,
+        controller: ControllerModeState,
+        mode: Option<GeneratorMode>,
+    ) -> Result<RobotState, FrankaError> {
         if self.motion.is_some() {
             return Err(FrankaError::WrongState("a motion is already running"));
         }
@@ -399,12 +449,6 @@ impl Robot {
                 return Err(FrankaError::Realtime { source: e });
             }
         }
-        let request = MoveRequest::torque_control(self.version);
-        let generator = match self.version {
-            ProtocolVersion::V5 => MotionGeneratorState::JointVelocity,
-            ProtocolVersion::V10 => MotionGeneratorState::None,
-        };
-        let controller = ControllerModeState::ExternalController;
         let move_id = self.tcp.send(&Request::Move(request))?;
         let head = self.wait_response(Command::Move, move_id)?;
         match MoveStatus::from_u8(head.status, self.version)? {
@@ -444,6 +488,8 @@ impl Robot {
             move_id,
             generator,
             controller,
+            mode,
+            external: controller == ControllerModeState::ExternalController,
             last_read_id: None,
             last_command: RobotCommand::default(),
             summary: ControlSummary::default(),
@@ -504,8 +550,14 @@ impl Robot {
     /// 1 kHz write inside a torque motion: checks the state against the joint limits, filters,
     /// limits and checks `tau` (N m, gravity excluded), and sends it for the newest state.
     pub fn write_control(&mut self, tau: &[f64; 7], finished: bool) -> Result<(), FrankaError> {
-        if self.motion.is_none() {
-            return Err(FrankaError::WrongState("no torque motion is running"));
+        match self.motion {
+            None => return Err(FrankaError::WrongState("no torque motion is running")),
+            Some(m) if m.mode.is_some() => {
+                return Err(FrankaError::WrongState(
+                    "a motion generator runs: use write_motion",
+                ))
+            }
+            Some(_) => {}
         }
         self.guard.check_state(&self.state)?;
         let tau = self.guard.apply(tau, &self.state)?;
@@ -516,6 +568,56 @@ impl Robot {
         command.control.tau_J_d = tau;
         command.control.torque_command_finished = finished;
         command.motion.motion_generation_finished = finished && self.version == ProtocolVersion::V5;
+        self.send_command(&command)?;
+        if let Some(m) = self.motion.as_mut() {
+            m.last_command = command;
+            m.summary.cycles += 1;
+            m.summary.guard = self.guard.stats;
+        }
+        Ok(())
+    }
+
+    /// 1 kHz write inside a motion-generator motion: the target (checked as libfranka checks it)
+    /// and, with the external controller, the torques (filtered, limited and checked as in
+    /// [`Robot::write_control`]); both parts are required together, like libfranka's "partial
+    /// robot command" rule.
+    pub fn write_motion(
+        &mut self,
+        target: &MotionTarget,
+        tau: Option<&[f64; 7]>,
+        finished: bool,
+    ) -> Result<(), FrankaError> {
+        let Some(motion) = self.motion else {
+            return Err(FrankaError::WrongState("no motion is running"));
+        };
+        let Some(mode) = motion.mode else {
+            return Err(FrankaError::WrongState(
+                "torque-only control runs: use write_control",
+            ));
+        };
+        let mut command = RobotCommand {
+            message_id: self.state.message_id,
+            motion: target.encode(mode)?,
+            ..RobotCommand::default()
+        };
+        match (motion.external, tau) {
+            (true, Some(tau)) => {
+                self.guard.check_state(&self.state)?;
+                command.control.tau_J_d = self.guard.apply(tau, &self.state)?;
+            }
+            (true, None) => {
+                return Err(FrankaError::WrongState(
+                    "the external controller needs torques with every motion command",
+                ))
+            }
+            (false, Some(_)) => {
+                return Err(FrankaError::WrongState(
+                    "torques can only be commanded with the external controller",
+                ))
+            }
+            (false, None) => {}
+        }
+        command.motion.motion_generation_finished = finished;
         self.send_command(&command)?;
         if let Some(m) = self.motion.as_mut() {
             m.last_command = command;
@@ -540,8 +642,13 @@ impl Robot {
             .motion
             .ok_or(FrankaError::WrongState("no torque motion is running"))?;
         let mut last = motion.last_command;
-        last.control.torque_command_finished = true;
-        last.motion.motion_generation_finished = self.version == ProtocolVersion::V5;
+        if motion.mode.is_some() {
+            // libfranka flags the motion part only when a generator runs.
+            last.motion.motion_generation_finished = true;
+        } else {
+            last.control.torque_command_finished = true;
+            last.motion.motion_generation_finished = self.version == ProtocolVersion::V5;
+        }
         let start = Instant::now();
         while self.state.motion_generator_mode.running()
             || self.state.controller_mode == ControllerModeState::ExternalController
@@ -655,6 +762,71 @@ impl Robot {
                 return self.finish_motion();
             }
         }
+    }
+
+    /// Run a motion generator at the robot's 1 kHz: `callback(state, period)` returns the
+    /// target, the torques for the external controller and whether to finish. The same checks,
+    /// watchdog and StopMove-on-error as [`Robot::control_torques`].
+    pub fn control_motion<F>(
+        &mut self,
+        generator: GeneratorMode,
+        controller: ControllerChoice,
+        mut callback: F,
+    ) -> Result<ControlSummary, FrankaError>
+    where
+        F: FnMut(&RobotState, Duration) -> MotionStep,
+    {
+        self.start_motion(generator, controller)?;
+        let result = self.motion_loop(&mut callback);
+        match result {
+            Ok(summary) => Ok(summary),
+            Err(e) => {
+                let _ = self.cancel_motion();
+                Err(e)
+            }
+        }
+    }
+
+    fn motion_loop<F>(&mut self, callback: &mut F) -> Result<ControlSummary, FrankaError>
+    where
+        F: FnMut(&RobotState, Duration) -> MotionStep,
+    {
+        loop {
+            let (state, period) = self.read_control()?;
+            let t0 = Instant::now();
+            let step = match catch_unwind(AssertUnwindSafe(|| callback(&state, period))) {
+                Ok(t) => t,
+                Err(panic) => {
+                    let _ = self.cancel_motion();
+                    resume_unwind(panic)
+                }
+            };
+            self.write_motion(&step.target, step.tau.as_ref(), step.finished)?;
+            if !period.is_zero() {
+                if let Err(consecutive) = self.watchdog.record(t0.elapsed(), period) {
+                    return Err(FrankaError::DeadlineMissed {
+                        consecutive,
+                        budget_us: self.watchdog.config.budget.as_micros() as u64,
+                    });
+                }
+            }
+            if let Some(m) = self.motion.as_mut() {
+                m.summary.deadline_misses = self.watchdog.total_misses;
+            }
+            if step.finished {
+                return self.finish_motion();
+            }
+        }
+    }
+
+    /// SetNEToEE (libfranka `setEE`): nominal end effector to end effector, column-major.
+    pub fn set_ee(&mut self, ne_t_ee: [f64; 16]) -> Result<(), FrankaError> {
+        self.setter(Request::SetNEToEE { ne_t_ee })
+    }
+
+    /// SetEEToK (libfranka `setK`): end effector to stiffness frame, column-major.
+    pub fn set_k(&mut self, ee_t_k: [f64; 16]) -> Result<(), FrankaError> {
+        self.setter(Request::SetEEToK { ee_t_k })
     }
 
     /// Record one externally paced cycle in the watchdog (used by the backend).

@@ -2,6 +2,7 @@
 
 use std::net::SocketAddr;
 
+use super::motion::MotionTargetError;
 use super::torque_guard::GuardError;
 use super::wire::WireError;
 
@@ -50,6 +51,8 @@ pub enum FrankaError {
     },
     #[error("command refused before it reached the wire: {0}")]
     Guard(#[from] GuardError),
+    #[error("motion target refused before it reached the wire: {0}")]
+    Motion(#[from] MotionTargetError),
     #[error("controller missed its {budget_us} us deadline {consecutive} cycles in a row; motion stopped")]
     DeadlineMissed { consecutive: u32, budget_us: u64 },
     #[error("{0}")]

@@ -72,3 +72,31 @@ pub fn rate_limiter_dtau(limits: &JointLimits) -> [f64; 7] {
     }
     out
 }
+
+/// Limits of the commanded motion that the robot checks on every motion-generator command
+/// (docs/fci.md; Franka's "Limits for Panda", docs/hardware.md A.7): joint acceleration and jerk
+/// (position and velocity are in [`JointLimits`]), and the Cartesian limits of translation,
+/// rotation and elbow.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MotionLimits {
+    /// rad/s^2
+    pub ddq_max: [f64; 7],
+    /// rad/s^3
+    pub dddq_max: [f64; 7],
+    /// m/s, m/s^2, m/s^3 (norm of the translational part)
+    pub translation: [f64; 3],
+    /// rad/s, rad/s^2, rad/s^3 (norm of the rotational part)
+    pub rotation: [f64; 3],
+    /// rad/s, rad/s^2, rad/s^3 (elbow angle, joint 3)
+    pub elbow: [f64; 3],
+}
+
+/// The Panda's motion limits (FCI docs `control_parameters.rst`, "Limits for Panda", and
+/// `control-parameters-joint-panda.csv`).
+pub const PANDA_MOTION_LIMITS: MotionLimits = MotionLimits {
+    ddq_max: [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0],
+    dddq_max: [7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0],
+    translation: [1.7, 13.0, 6500.0],
+    rotation: [2.5, 25.0, 12500.0],
+    elbow: [2.175, 10.0, 5000.0],
+};

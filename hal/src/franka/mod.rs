@@ -3,7 +3,8 @@
 //! * [`wire`]: byte-exact codecs of protocol versions 5 (Panda, libfranka 0.9.x) and 10 (FR3,
 //!   libfranka 0.21.x).
 //! * [`limits`], [`torque_guard`]: libfranka's filter and rate-limiter defaults, coop's checks.
-//! * [`client`]: a libfranka-style client ([`Robot`]) and its deadline [`watchdog`].
+//! * [`client`]: a libfranka-style client ([`Robot`]): torque control and every motion
+//!   generator ([`motion`]), with its deadline [`watchdog`].
 //! * [`backend`]: [`PandaFci`], the client as a [`crate::RobotBackend`].
 //! * [`emulator`]: an FCI server backed by a simulated arm, for tests and `coop emulate panda`.
 //!
@@ -16,6 +17,7 @@ pub mod client;
 pub mod emulator;
 pub mod error;
 pub mod limits;
+pub mod motion;
 pub mod realtime;
 mod tcp_channel;
 pub mod torque_guard;
@@ -25,4 +27,5 @@ pub mod wire;
 pub use backend::PandaFci;
 pub use client::{ConnectOptions, ControlSummary, Robot, Torques};
 pub use error::FrankaError;
+pub use motion::{ControllerChoice, GeneratorMode, MotionStep, MotionTarget};
 pub use wire::{ProtocolVersion, RobotCommand, RobotState};

@@ -52,6 +52,10 @@ pub enum Link {
     Uds,
     /// UDP on 127.0.0.1.
     Udp,
+    /// coop's Zenoh frames over TCP on 127.0.0.1 (the links between hosts).
+    CoopZenoh,
+    /// Zenoh used directly over TCP on 127.0.0.1.
+    Zenoh,
 }
 
 impl Link {
@@ -61,6 +65,8 @@ impl Link {
             Link::Iceoryx2 => "iceoryx2",
             Link::Uds => "uds",
             Link::Udp => "udp",
+            Link::CoopZenoh => "coop-zenoh",
+            Link::Zenoh => "zenoh",
         }
     }
 }
@@ -128,7 +134,7 @@ pub struct IpcPeerArgs {
     pub pm_qos: bool,
     #[arg(long)]
     pub run: String,
-    /// The driver's socket address (UDS path or UDP port).
+    /// The driver's socket address (UDS path, UDP port, or the TCP port of its Zenoh session).
     #[arg(long)]
     pub driver_addr: Option<String>,
 }
@@ -391,6 +397,30 @@ fn measure_link<const PAD: usize>(
                 child,
             )
         }
+        Link::CoopZenoh | Link::Zenoh => {
+            // This end subscribes first: the peer says READY once it sees that.
+            let port = super::ipc_zenoh::free_port()?;
+            let zn = super::ipc_zenoh::open(&run, true, port)?;
+            if link == Link::CoopZenoh {
+                let mut ep =
+                    super::ipc_zenoh::CoopZenohEndpoint::open(zn, "bench/ping", "bench/pong")?;
+                let (child, _) = spawn_peer(args, link, &run, Some(port.to_string()))?;
+                let r = ep.wait_for_peer();
+                (
+                    r.and_then(|_| ping_pong::<PAD>(&mut ep, args, bar, done)),
+                    child,
+                )
+            } else {
+                let mut ep =
+                    super::ipc_zenoh::RawZenohEndpoint::open(zn, "bench/ping", "bench/pong")?;
+                let (child, _) = spawn_peer(args, link, &run, Some(port.to_string()))?;
+                let r = ep.wait_for_peer();
+                (
+                    r.and_then(|_| ping_pong::<PAD>(&mut ep, args, bar, done)),
+                    child,
+                )
+            }
+        }
     };
     let mut child = child;
     if result.is_err() {
@@ -463,6 +493,26 @@ fn run_peer<const PAD: usize>(args: &IpcPeerArgs) -> Result<(), BenchError> {
             sock.set_nonblocking(true).map_err(link_err)?;
             println!("READY {}", sock.local_addr().map_err(link_err)?.port());
             peer_loop::<PAD>(&mut SocketEndpoint::Udp(sock), args.wake)
+        }
+        Link::CoopZenoh | Link::Zenoh => {
+            let port: u16 = driver.parse().map_err(|_| BenchError::Argument {
+                arg: "--driver-addr",
+                reason: format!("{driver:?} is not a TCP port"),
+            })?;
+            let zn = super::ipc_zenoh::open(&run, false, port)?;
+            if args.link == Link::CoopZenoh {
+                let mut ep =
+                    super::ipc_zenoh::CoopZenohEndpoint::open(zn, "bench/pong", "bench/ping")?;
+                ep.wait_for_peer()?;
+                println!("READY");
+                peer_loop::<PAD>(&mut ep, args.wake)
+            } else {
+                let mut ep =
+                    super::ipc_zenoh::RawZenohEndpoint::open(zn, "bench/pong", "bench/ping")?;
+                ep.wait_for_peer()?;
+                println!("READY");
+                peer_loop::<PAD>(&mut ep, args.wake)
+            }
         }
     };
     drop(session);
@@ -600,6 +650,20 @@ pub fn run(args: &IpcArgs) -> Result<IpcReport, BenchError> {
         for (link, p50, p99) in &report.round_trip_ratio_vs_iceoryx2 {
             println!("  {:<10} {p50:>6.2} {p99:>6.2}", link.name());
         }
+    }
+    let rtt_of = |which: Link| {
+        report
+            .links
+            .iter()
+            .find(|l| l.link == which)
+            .map(|l| l.round_trip)
+    };
+    if let (Some(c), Some(z)) = (rtt_of(Link::CoopZenoh), rtt_of(Link::Zenoh)) {
+        println!(
+            "\ncoop's Zenoh frames vs raw Zenoh, round trip (p50, p99): {:.2} {:.2}",
+            c.p50_ns as f64 / z.p50_ns.max(1) as f64,
+            c.p99_ns as f64 / z.p99_ns.max(1) as f64
+        );
     }
     table::print_context(&report.machine, &report.rt_driver);
     if let Some(path) = &args.json {

@@ -41,12 +41,12 @@ impl<const PAD: usize> Probe<PAD> {
         }
     }
 
-    fn as_bytes(&self) -> &[u8] {
+    pub(crate) fn as_bytes(&self) -> &[u8] {
         // SAFETY: repr(C), u64 fields then u8s, PAD a multiple of 8: no padding bytes.
         unsafe { std::slice::from_raw_parts(self as *const Self as *const u8, size_of::<Self>()) }
     }
 
-    fn from_bytes(bytes: &[u8]) -> Option<Self> {
+    pub(crate) fn from_bytes(bytes: &[u8]) -> Option<Self> {
         (bytes.len() == size_of::<Self>())
             // SAFETY: every bit pattern is a valid Probe; the length was checked.
             .then(|| unsafe { std::ptr::read_unaligned(bytes.as_ptr() as *const Self) })
@@ -199,7 +199,7 @@ impl<const PAD: usize> Endpoint<PAD> for RawEndpoint<PAD> {
 }
 
 /// Waits for readability of `fd` with poll(2) (the event mode of the socket links).
-fn poll_readable(fd: i32, timeout: Duration, transport: &str) -> Result<(), BenchError> {
+pub(crate) fn poll_readable(fd: i32, timeout: Duration, transport: &str) -> Result<(), BenchError> {
     let mut p = libc::pollfd {
         fd,
         events: libc::POLLIN,

@@ -6,6 +6,7 @@ pub mod cyclictest;
 pub mod error;
 pub mod ipc;
 pub mod ipc_links;
+pub mod ipc_zenoh;
 pub mod jitter;
 pub mod netem;
 pub mod output;

@@ -72,10 +72,19 @@ pub fn run(args: &LoopArgs) -> Result<LoopReport, BenchError> {
             reason: format!("{} s: must be a positive number", args.duration),
         });
     }
-    let scenario = coop_scenario::load(&args.scenario).map_err(|e| BenchError::Argument {
+    let bad = |reason: String| BenchError::Argument {
         arg: "SCENARIO",
-        reason: e.to_string(),
-    })?;
+        reason,
+    };
+    let text = std::fs::read_to_string(&args.scenario)
+        .map_err(|e| bad(format!("{}: {e}", args.scenario.display())))?;
+    let stem = args
+        .scenario
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("scenario");
+    let scenario = coop_scenario::parse(&args.scenario.display().to_string(), &text, stem)
+        .map_err(|e| bad(e.to_string()))?;
     let machine = MachineFacts::read();
     let dir = std::env::temp_dir().join(format!("coop-bench-loop-{}", RunId::fresh()));
     std::fs::create_dir_all(&dir).map_err(|e| BenchError::Output {
@@ -87,6 +96,7 @@ pub fn run(args: &LoopArgs) -> Result<LoopReport, BenchError> {
     std::env::set_var(TIMING_DIR_ENV, &dir);
     let opts = LaunchOptions {
         scenario_path: args.scenario.clone(),
+        scenario_text: text,
         mode: Mode::RealTime,
         duration_s: Some(args.duration),
         record: None,
@@ -95,6 +105,9 @@ pub fn run(args: &LoopArgs) -> Result<LoopReport, BenchError> {
         cpu0: args.pin,
         fifo: args.fifo,
         status: false,
+        host: None,
+        meet_timeout: None,
+        child_exe: None,
     };
     let launched = launch::run(&scenario, &opts);
     std::env::remove_var(TIMING_DIR_ENV);

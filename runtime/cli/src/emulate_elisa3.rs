@@ -217,8 +217,8 @@ pub fn serve_until(args: EmulateElisa3Args, should_stop: StopFlag) -> anyhow::Re
         }
     }
     eprintln!(
-        "coop emulate elisa3: stopped after {} exchanges, {} refused datagrams",
-        stats.exchanges, stats.refused
+        "coop emulate elisa3: stopped after {} exchanges, {} refused datagrams, {} answers dropped (client not reading)",
+        stats.exchanges, stats.refused, stats.replies_dropped
     );
     Ok(())
 }
@@ -340,6 +340,23 @@ mod tests {
         stop.store(true, Ordering::Relaxed);
         process.join().unwrap().unwrap();
         assert!(!socket.exists());
+    }
+
+    /// `--socket PATH` never deletes what is not a stale socket of its own.
+    #[test]
+    fn socket_option_refuses_a_regular_file_and_keeps_it() {
+        let file =
+            std::env::temp_dir().join(format!("coop-emulate-regular-{}", std::process::id()));
+        std::fs::write(&file, b"not a socket").unwrap();
+        let args = parse(&["--socket", file.to_str().unwrap()]);
+        let err = serve_until(args, Arc::new(|| true)).unwrap_err();
+        let text = format!("{err:#}");
+        assert!(
+            text.contains(file.to_str().unwrap()) && text.contains("regular file"),
+            "{text}"
+        );
+        assert_eq!(std::fs::read(&file).unwrap(), b"not a socket");
+        std::fs::remove_file(&file).unwrap();
     }
 
     #[test]

@@ -20,6 +20,8 @@ struct Cli {
 enum Command {
     /// Run a scenario in the deterministic simulator.
     Sim(commands::sim::SimArgs),
+    /// Vary a scenario's parameters (a grid or seeded random draws) and run every variant on every core.
+    Sweep(commands::sweep::SweepArgs),
     /// Validate a scenario file without running it.
     Check(commands::check::CheckArgs),
     /// Write a scenario of many point-mass agents (ring, grid, random geometric graph).
@@ -27,12 +29,17 @@ enum Command {
     /// Run a scenario as processes over shared memory: one per agent, a network emulator and a
     /// recorder (lock-step or real time).
     Run(commands::run::RunArgs),
+    /// Join the summaries and recordings of a run's hosts (`coop run --host`) into one.
+    Join(commands::join::JoinArgs),
     #[command(hide = true)]
     Agent(commands::run::AgentArgs),
     #[command(hide = true)]
     Netem(commands::run::NetemArgs),
     #[command(hide = true)]
     Record(commands::run::RecordArgs),
+    /// Rebuild a complete MCAP file from one that was never finished (a killed run), and say
+    /// what was lost.
+    Recover(commands::recover::RecoverArgs),
     /// Check this machine for a run: kernel, limits, CPUs, memory, the robots' links, a
     /// real-time loop (exit code 0 when nothing fails).
     Doctor(commands::doctor::DoctorArgs),
@@ -55,9 +62,11 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Sim(args) => commands::sim::run(&args),
+        Command::Sweep(args) => commands::sweep::run(&args),
         Command::Check(args) => commands::check::run(&args),
         Command::Doctor(args) => commands::doctor::run(&args),
         Command::Run(args) => commands::run::run(&args),
+        Command::Join(args) => commands::join::run(&args),
         Command::Agent(args) => commands::run::agent(args),
         Command::Netem(args) => commands::run::netem(args),
         Command::Record(args) => commands::run::record(args),
@@ -69,16 +78,16 @@ fn main() {
         }
         Command::Emulate(Emulate::Panda(args)) => coop_cli::emulate_panda::run(&args),
         Command::Generate(args) => commands::generate::run(&args),
+        Command::Recover(args) => commands::recover::run(&args),
     };
     match result {
         Ok(()) => {}
-        Err(Failure::BadInput(e)) => {
-            eprintln!("coop: {e:#}");
-            std::process::exit(2);
-        }
-        Err(Failure::Runtime(e)) => {
-            eprintln!("coop: {e:#}");
-            std::process::exit(1);
+        Err(f) => {
+            match &f {
+                Failure::BadInput(e) | Failure::Runtime(e) => eprintln!("coop: {e:#}"),
+                Failure::Stopped { message, .. } => eprintln!("coop: {message}"),
+            }
+            std::process::exit(f.exit_code());
         }
     }
 }

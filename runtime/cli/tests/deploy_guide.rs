@@ -446,7 +446,12 @@ fn the_emulated_run_of_the_guide() {
     let e = s["edges"][0]["error_final_m"].as_f64().unwrap();
     let e_sim = sim["edges"][0]["error_final_m"].as_f64().unwrap();
     assert!(e < 0.25 && e_sim < 0.25, "run {e} m, sim {e_sim} m");
-    assert!(s["energy"]["channel_min_j"].as_f64().unwrap() >= -1e-9);
+    assert!(
+        s["energy"]["channel_min_j"].as_f64().unwrap() >= -1e-9,
+        "the channel created energy: {}\n{}",
+        s["energy"],
+        s["run"]
+    );
     for (a, least) in s["run"]["agents"]
         .as_array()
         .unwrap()

@@ -18,7 +18,7 @@ use super::control::{Control, Mode};
 use super::timing::{self, AgentStages};
 use super::wire::{agent_process, AgentOut, EndOut, Phase, TimingOut, WireWave};
 use anyhow::{anyhow, Context};
-use coop_engine::agent::{MAX_N, V2};
+use coop_engine::agent::MAX_N;
 use coop_engine::node::Node;
 use coop_hal::ClockSource;
 use coop_rt::{CatchUp, Clock, MonotonicClock, PeriodicClock, RtRequest};
@@ -26,8 +26,33 @@ use coop_scenario::BackendSpec;
 use coop_transport::{Receiver, Sender, TransportNode};
 use std::time::Duration;
 
-/// No packet for this long on an end: the peer or the emulator is treated as silent (ns).
+/// No packet for this long on an end: the peer or the emulator is treated as silent (ns). The
+/// first packet of a link is expected only after its largest delay plus a sender period
+/// ([`AgentProcess::first_packet_ns`]): before that an end is waiting, not silent (with the
+/// paper's 0.3-1 s delays every run used to report `silent_since_s = 0.05`).
 pub const SILENCE_NS: u64 = 50_000_000;
+
+/// A cycle that wakes this late (or ten periods late, if that is more) is a stall of the
+/// process, reported as an event (ns).
+pub const STALL_NS: u64 = 50_000_000;
+
+/// What crossed the transport at one edge end: packets sent, and packets the emulator released
+/// towards this end that the receive queue dropped (the emulator numbers what it releases on
+/// each link, so a jump is a loss; a number that goes back is a restarted emulator).
+#[derive(Clone, Copy, Debug, Default)]
+struct EndTransport {
+    next_release: u64,
+    rx_dropped: u64,
+}
+
+impl EndTransport {
+    fn received(&mut self, release_seq: u64) {
+        if release_seq > self.next_release {
+            self.rx_dropped += release_seq - self.next_release;
+        }
+        self.next_release = release_seq + 1;
+    }
+}
 
 pub struct AgentProcess {
     node: Node,
@@ -38,8 +63,11 @@ pub struct AgentProcess {
     rx: Vec<Receiver<WireWave>>,
     out: Sender<AgentOut>,
     sample: AgentOut,
-    last_z: V2,
     last_rx_ns: Vec<u64>,
+    /// Per end: what crossed the transport, for the run's ledger ([`EndTransport`]).
+    transport: Vec<EndTransport>,
+    /// Per end: how long after the start its first packet can take (ns).
+    first_packet_ns: Vec<u64>,
     realtime: bool,
     timing: TimingOut,
     error: Option<anyhow::Error>,
@@ -50,7 +78,7 @@ pub struct AgentProcess {
 }
 
 impl AgentProcess {
-    fn new(ctl: &Control, node_t: &TransportNode, index: usize) -> anyhow::Result<Self> {
+    pub fn new(ctl: &Control, node_t: &TransportNode, index: usize) -> anyhow::Result<Self> {
         let sc = &ctl.scenario;
         let mut agent = super::robot::agent(sc, index)?;
         if ctl.mode == Mode::LockStep && sc.agents[index].backend != BackendSpec::Sim {
@@ -83,10 +111,20 @@ impl AgentProcess {
             rx.push(svc.link_rx_receiver(node_t, peer, &name)?);
         }
         let out = svc.out_sender(node_t, &name)?;
-        // The simulator measures once before its loop (for the path length); so do we.
+        // The incoming link of each end (links[e][d], d = 0 is a -> b, carries towards slot 1):
+        // its first packet comes after its largest delay and one packet period.
+        let links = coop_engine::links(sc)?;
+        let first_packet_ns = node
+            .ends
+            .iter()
+            .map(|end| {
+                let link = &links[end.edge][1 - end.slot];
+                ((link.max_delay_s() + link.packet_period_s()) * 1e9).ceil() as u64
+            })
+            .collect();
+        // The simulator measures once before its loop; so do we.
         node.measure(0)
             .map_err(|f| anyhow!("agent {}: {f}", sc.agents[index].name))?;
-        let last_z = node.agent.z();
         let ends = node.ends.len();
         Ok(Self {
             node,
@@ -97,8 +135,9 @@ impl AgentProcess {
             rx,
             out,
             sample: AgentOut::default(),
-            last_z,
             last_rx_ns: vec![0; ends],
+            transport: vec![EndTransport::default(); ends],
+            first_packet_ns,
             realtime: ctl.mode == Mode::RealTime,
             timing: TimingOut::default(),
             error: None,
@@ -117,7 +156,7 @@ impl AgentProcess {
     }
 
     /// Step `k`: exactly the simulator's order for one node. RT-safe: no allocation.
-    fn step(&mut self, k: u64, now_ns: u64) -> anyhow::Result<()> {
+    pub fn step(&mut self, k: u64, now_ns: u64) -> anyhow::Result<()> {
         let t = k as f64 * self.ts;
         // Real time after skipped grid points: the plant moved on meanwhile with the held input
         // (zero-order hold), as a physical one would. Never in lock-step (no gaps).
@@ -135,6 +174,7 @@ impl AgentProcess {
         for (j, rx) in self.rx.iter().enumerate() {
             let edge = self.node.ends[j].edge;
             while let Some(w) = rx.try_receive()? {
+                self.transport[j].received(w.release_seq);
                 self.node.receive(edge, &w.packet);
                 self.last_rx_ns[j] = now_ns;
                 if self.realtime {
@@ -146,22 +186,13 @@ impl AgentProcess {
         let sample = &mut self.sample;
         let tx = &self.tx;
         let error = &mut self.error;
+        let transport = &mut self.transport;
         let realtime = self.realtime;
         let mut publish_ns = 0u64;
         let mut j = 0;
         self.node.exchange(k, t, |end, tick, packet| {
-            sample.end[j] = EndOut {
-                edge: end.edge as u32,
-                slot: end.slot as u32,
-                wave: tick.wave,
-                power_w: tick.power_w,
-                received: end.stats().packets_received,
-                late: end.stats().packets_late,
-                rejected: end.stats().packets_rejected,
-                energy_used_j: end.stats().energy_used_j,
-                silent: 0,
-                _pad: 0,
-            };
+            sample.end[j] = EndOut::new(end.edge as u32, end.slot as u32, tick, &end.counters());
+            sample.end[j].rx_dropped = transport[j].rx_dropped;
             if let Some(p) = packet {
                 let sent_ns = MonotonicClock::read();
                 if let Err(e) = tx[j].send(WireWave::sent(*p, sent_ns)) {
@@ -181,15 +212,10 @@ impl AgentProcess {
             .command(k, t)
             .map_err(|fault| anyhow!("agent {}: {fault}", self.name))?;
         let t4 = self.stamp();
+        // Path length, max |tau| and the rest of the summary's bookkeeping: the recorder's
+        // coop_engine::stats::RunStats, from these samples.
         let s = self.node.agent.signals();
-        let z = self.node.agent.z();
         let o = &mut self.sample;
-        o.path_length_m += (z - self.last_z).norm();
-        self.last_z = z;
-        for m in 0..s.m {
-            o.max_abs_tau[m] = o.max_abs_tau[m].max(s.tau[m].abs());
-        }
-        o.singular_steps += u64::from(s.singular);
         o.k = k;
         o.t_s = t;
         o.n = s.n as u32;
@@ -317,7 +343,7 @@ fn drive(
                 start + k0 * period_ns - period_ns,
             );
             for j in 0..me.last_rx_ns.len() {
-                me.last_rx_ns[j] = start.max(now);
+                me.last_rx_ns[j] = start.max(now) + me.first_packet_ns[j];
             }
             // Power the robot (a simulated one is already running) only now, just before the
             // first step: a robot's watchdog counts from here (the Elisa-3 station's 50 ms,
@@ -329,7 +355,10 @@ fn drive(
                 .agent
                 .start()
                 .map_err(|f| anyhow!("agent {}: {f}", me.name))?;
+            let stall_ns = STALL_NS.max(10 * period_ns);
             let mut robot_cycles = 0u64;
+            let mut robot_skipped = 0u64;
+            let mut last_k_own: Option<u64> = None;
             let mut last_woke = MonotonicClock::read();
             loop {
                 let tick = if paced_by_robot {
@@ -348,11 +377,30 @@ fn drive(
                 } else {
                     clock.wait()
                 };
-                let k = ((k0 + tick.index - 1) * every).min(me.steps);
+                let k_own = if paced_by_robot {
+                    // The robot's clock paces the loop, this host's clock places it on the
+                    // grid: a slow start (the FCI handshake takes a few hundred ms) or a robot
+                    // clock that runs slow never leaves this agent's steps behind the others'
+                    // (the recorder and the other ends see its packets at their grid times).
+                    let on_grid = (tick.woke.saturating_sub(start) + period_ns / 2) / period_ns;
+                    let k_own = match last_k_own {
+                        Some(prev) => {
+                            let k_own = on_grid.max(prev + 1);
+                            robot_skipped += k_own - prev - 1;
+                            k_own
+                        }
+                        None => on_grid.max(k0),
+                    };
+                    last_k_own = Some(k_own);
+                    k_own
+                } else {
+                    k0 + tick.index - 1
+                };
+                let k = (k_own * every).min(me.steps);
                 me.stages.wake.record(tick.latency_ns);
                 me.timing.cycles += 1;
                 me.timing.wake_latency_ns = tick.latency_ns;
-                me.timing.skipped = clock.counters().skipped;
+                me.timing.skipped = clock.counters().skipped + robot_skipped;
                 if k >= me.steps {
                     let w = me.stages.wake.snapshot().summary();
                     let c = me.stages.step.snapshot().summary();
@@ -383,8 +431,20 @@ fn drive(
                 if missed {
                     me.timing.deadline_misses += 1;
                 }
+                // A cycle that began far too late: the process was stopped (SIGSTOP, a
+                // debugger, a frozen cgroup) or starved. The recorder reports it as an event.
+                if tick.latency_ns >= stall_ns {
+                    me.timing.stalls += 1;
+                    me.timing.last_stall_k = k;
+                    me.timing.last_stall_ns = tick.latency_ns;
+                }
                 if k >= me.steps {
                     break;
+                }
+                // Stopped early (Ctrl-C, SIGTERM of the launcher or of this process): leave
+                // the loop; `run` brings the robot to a safe stop.
+                if let Some((Phase::Stop, _)) = port.try_tick()? {
+                    return Ok(());
                 }
             }
             if let Some(dir) = timing::timing_dir() {

@@ -19,23 +19,45 @@ pub const LAUNCHER_SILENCE: Duration = Duration::from_secs(30);
 
 pub struct Control {
     pub scenario: Scenario,
+    pub run: RunId,
     pub services: Services,
     pub mode: Mode,
     /// Last step index (the run has steps + 1 samples, like `coop sim`).
     pub steps: u64,
+    /// In a run across hosts, the index of this process's host in `scenario.hosts`.
+    pub host: Option<usize>,
 }
 
 impl Control {
-    pub fn new(scenario: Scenario, run: &RunId, mode: Mode, duration_s: Option<f64>) -> Self {
+    pub fn new(
+        scenario: Scenario,
+        run: &RunId,
+        mode: Mode,
+        duration_s: Option<f64>,
+        host: Option<usize>,
+    ) -> Self {
         let duration = duration_s.unwrap_or(scenario.duration_s);
         let steps = (duration / scenario.period_s).round() as u64;
-        let services = Services::new(run, scenario.agents.len());
+        // Across hosts each host's shared memory is its own, even when hosts share a machine.
+        let local = match host {
+            Some(h) => run.on_host(h).unwrap_or_else(|_| run.clone()),
+            None => run.clone(),
+        };
+        let services = Services::new(&local, scenario.agents.len());
         Self {
             scenario,
+            run: run.clone(),
             services,
             mode,
             steps,
+            host,
         }
+    }
+
+    /// Whether agent `index` runs on this process's host (every agent does on one host).
+    pub fn is_here(&self, index: usize) -> bool {
+        self.host
+            .is_none_or(|h| self.scenario.agents[index].host == h)
     }
 
     /// This process's control port; `process` names its wake-up, `who` its acks.
@@ -67,18 +89,22 @@ impl Port {
         Ok(())
     }
 
-    /// A tick if one is waiting.
+    /// A tick if one is waiting; else [`Phase::Stop`] when this process was asked to stop
+    /// by a signal ([`super::signals`]).
     pub fn try_tick(&self) -> anyhow::Result<Option<(Phase, u64)>> {
         match self.ticks.try_receive()? {
             Some(t) => Ok(Some((
                 Phase::from_u32(t.phase).ok_or_else(|| anyhow!("bad tick phase {}", t.phase))?,
                 t.k,
             ))),
+            None if super::signals::stop_requested().is_some() => Ok(Some((Phase::Stop, 0))),
             None => Ok(None),
         }
     }
 
-    /// Sleeps on the wake-up until the next tick; an error after [`LAUNCHER_SILENCE`].
+    /// Sleeps on the wake-up until the next tick; an error after [`LAUNCHER_SILENCE`]. A stop
+    /// request of this process (SIGTERM, SIGHUP: [`super::signals`]) reads as [`Phase::Stop`],
+    /// so every loop that waits for ticks ends the way a stop from the launcher ends it.
     pub fn next_tick(&self) -> anyhow::Result<(Phase, u64)> {
         let since = Instant::now();
         loop {
@@ -96,11 +122,8 @@ impl Port {
     }
 }
 
-/// For child processes: ignore Ctrl-C (the launcher stops us), and die with the launcher.
+/// For child processes: Ctrl-C ignored (the launcher stops us), SIGTERM and SIGHUP (also sent
+/// when the launcher dies) stop us in order; see [`super::signals`].
 pub fn child_signals() {
-    // SAFETY: plain libc calls with constant arguments.
-    unsafe {
-        libc::signal(libc::SIGINT, libc::SIG_IGN);
-        libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-    }
+    super::signals::install_child();
 }

@@ -5,6 +5,7 @@
 
 use super::control::Mode;
 use super::record::RecorderReport;
+use super::signals;
 use super::wire::{agent_process, Ack, Phase, Services, Tick, LAUNCHER, NETEM, RECORDER};
 use anyhow::{anyhow, Context};
 use coop_rt::MonotonicClock;
@@ -14,7 +15,6 @@ use std::collections::BTreeSet;
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// What to do when an agent or the emulator dies.
@@ -45,6 +45,8 @@ impl std::str::FromStr for Restart {
 #[derive(Clone, Debug)]
 pub struct LaunchOptions {
     pub scenario_path: PathBuf,
+    /// The bytes of the scenario as validated: every child runs these, not the file again.
+    pub scenario_text: String,
     pub mode: Mode,
     pub duration_s: Option<f64>,
     /// The method instead of the file's (`--method`), passed to every child.
@@ -58,6 +60,16 @@ pub struct LaunchOptions {
     pub fifo: Option<i32>,
     /// Status line on a terminal.
     pub status: bool,
+    /// In a run across hosts: this launcher's host (index in the scenario's hosts); it starts
+    /// only that host's processes and meets the other hosts' launchers over Zenoh.
+    pub host: Option<usize>,
+    /// Across hosts: how long to wait for the other hosts to come (default
+    /// [`super::rendezvous::MEET_TIMEOUT`]).
+    pub meet_timeout: Option<Duration>,
+    /// The `coop` executable the agent, emulator and recorder processes run (`coop agent`,
+    /// `coop netem`, `coop recorder`). None: this process's own executable, which is `coop`
+    /// itself; a lab's own binary that launches a run names the installed `coop` here.
+    pub child_exe: Option<PathBuf>,
 }
 
 /// One event of the run, for the report.
@@ -74,6 +86,13 @@ pub struct ProcessEvent {
 pub struct RunReport {
     pub run_id: String,
     pub mode: String,
+    /// The host whose launcher wrote this report (a run across hosts; `coop join` merges the
+    /// hosts' reports and leaves this empty).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub host: Option<String>,
+    /// The hosts whose reports `coop join` merged into this one.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub joined_hosts: Vec<String>,
     pub agents: Vec<super::record::AgentRunReport>,
     /// Agent publish → emulator read (ns), one event-driven iceoryx2 hop (real time).
     pub agent_to_netem_ns: Option<coop_rt::LatencySummary>,
@@ -90,16 +109,12 @@ pub struct RunSummary {
     pub run: RunReport,
 }
 
-static INTERRUPTED: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_sigint(_: libc::c_int) {
-    INTERRUPTED.store(true, Ordering::SeqCst);
-}
-
 struct Proc {
     name: String,
     args: Vec<String>,
     child: Option<Child>,
+    /// An agent another host runs: never started here.
+    elsewhere: bool,
     /// Whether its death ends the run (the recorder) or only silences it.
     essential: bool,
     /// What to do when it dies (real time; a non-essential process only).
@@ -211,8 +226,8 @@ impl Launcher {
             if missing.is_empty() {
                 break;
             }
-            if INTERRUPTED.load(Ordering::SeqCst) {
-                return Err(anyhow!("interrupted (Ctrl-C)"));
+            if let Some(sig) = signals::stop_requested() {
+                return Err(anyhow!("stopped by {}", signals::name(sig)));
             }
             if since.elapsed() > timeout {
                 let names: Vec<_> = missing
@@ -225,7 +240,7 @@ impl Launcher {
                     timeout.as_millis()
                 ));
             }
-            // A signal (Ctrl-C) interrupts the wait: the loop then sees INTERRUPTED.
+            // A stop signal interrupts the wait: the loop then sees the request.
             let _ = self.waiter.wait(Duration::from_millis(20));
             if self.supervise()? || (self.failure.is_some() && phase != Phase::Done) {
                 if phase == Phase::Done {
@@ -237,41 +252,58 @@ impl Launcher {
         Ok(())
     }
 
-    /// Closes the run: the recorder writes its file, then every process exits (killed after a
-    /// bounded wait).
+    /// Closes the run, in the order that keeps robots and results safe: Stop first (every agent
+    /// leaves its loop and brings its robot to a safe stop, the emulator writes its counters,
+    /// the recorder finishes its file and its report, acking Finish), then the agents and the
+    /// emulator are waited for, then the recorder's Finish ack, then everyone exits. A process
+    /// that does not exit within a bounded wait is killed. Returns whether the recorder
+    /// finished.
     fn shutdown(&mut self, recorder: u32) -> Option<()> {
+        let _ = self.send(Phase::Stop, 0);
+        let others: Vec<usize> = (0..self.procs.len())
+            .filter(|i| *i != recorder as usize)
+            .collect();
+        self.reap(&others, Duration::from_secs(5));
         let mut ok = None;
         if self.procs[recorder as usize].child.is_some() {
-            let _ = self.send(Phase::Finish, 0);
-            let mut missing = true;
             let since = Instant::now();
-            while missing && since.elapsed() < Duration::from_secs(10) {
+            while ok.is_none() && since.elapsed() < Duration::from_secs(10) {
                 while let Ok(Some(a)) = self.acks.try_receive() {
                     if a.phase == Phase::Finish as u32 {
-                        missing = false;
+                        ok = Some(());
                     }
                 }
-                if missing {
+                if ok.is_none() {
                     let _ = self.waiter.wait(Duration::from_millis(20));
                     if let Some(c) = self.procs[recorder as usize].child.as_mut() {
                         if let Ok(Some(_)) = c.try_wait() {
+                            // It may have acked just before it exited.
+                            while let Ok(Some(a)) = self.acks.try_receive() {
+                                if a.phase == Phase::Finish as u32 {
+                                    ok = Some(());
+                                }
+                            }
                             break;
                         }
                     }
                 }
             }
-            if !missing {
-                ok = Some(());
-            }
         }
         let _ = self.send(Phase::Stop, 0);
+        self.reap(&[recorder as usize], Duration::from_secs(5));
+        ok
+    }
+
+    /// Waits up to `limit` for the processes `which` to exit, then kills those left.
+    fn reap(&mut self, which: &[usize], limit: Duration) {
         let since = Instant::now();
-        for p in &mut self.procs {
+        for &i in which {
+            let p = &mut self.procs[i];
             if let Some(c) = p.child.as_mut() {
                 loop {
                     match c.try_wait() {
                         Ok(Some(_)) | Err(_) => break,
-                        Ok(None) if since.elapsed() > Duration::from_secs(5) => {
+                        Ok(None) if since.elapsed() > limit => {
                             eprintln!("coop: {} did not stop; killing it", p.name);
                             let _ = c.kill();
                             let _ = c.wait();
@@ -283,7 +315,6 @@ impl Launcher {
                 p.child = None;
             }
         }
-        ok
     }
 }
 
@@ -293,19 +324,45 @@ pub fn run(
     scenario: &Scenario,
     opts: &LaunchOptions,
 ) -> anyhow::Result<(Option<RunSummary>, Option<String>)> {
-    // SAFETY: installs a handler that only stores to an atomic.
-    unsafe {
-        libc::signal(libc::SIGINT, on_sigint as *const () as usize);
-    }
-    let run = RunId::fresh();
+    signals::install_launcher();
+    let sha = sha256_hex(opts.scenario_text.as_bytes());
+    // Across hosts the launchers first meet (and agree on the run id) over Zenoh.
+    let mut across = match opts.host {
+        Some(h) => {
+            eprintln!(
+                "coop: host {}: meeting the other hosts ({})",
+                scenario.hosts[h].name,
+                scenario
+                    .hosts
+                    .iter()
+                    .filter(|x| x.name != scenario.hosts[h].name)
+                    .map(|x| x.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+            Some(super::rendezvous::meet(
+                scenario,
+                h,
+                &sha,
+                opts.meet_timeout.unwrap_or(super::rendezvous::MEET_TIMEOUT),
+            )?)
+        }
+        None => None,
+    };
+    let run = across.as_ref().map_or_else(RunId::fresh, |a| a.run.clone());
+    let here = |i: usize| opts.host.is_none_or(|h| scenario.agents[i].host == h);
     let n = scenario.agents.len();
-    let services = Services::new(&run, n);
-    for a in &scenario.agents {
-        services
-            .names
-            .agent_out(&a.name)
-            .with_context(|| format!("agent name {:?} cannot be used in a service name", a.name))?;
-    }
+    // Across hosts each host's shared memory is its own (as in every child's `Control`).
+    let local_run = match opts.host {
+        Some(h) => run
+            .on_host(h)
+            .with_context(|| format!("run id {run} on host {h}"))?,
+        None => run.clone(),
+    };
+    let services = Services::new(&local_run, n);
+    // Names that fit every process and service name, edges per agent, agents per run: the
+    // scenario crate's rules (coop_scenario::runnable), checked at load.
+    scenario.check_runnable()?;
     let node = TransportNode::named(LAUNCHER).create()?;
     if node.stale_cleaned() > 0 {
         eprintln!(
@@ -323,17 +380,33 @@ pub fn run(
     ringers.push(services.ringer(&node, NETEM)?);
     ringers.push(services.ringer(&node, RECORDER)?);
 
-    let tmp = std::env::temp_dir().join(format!("coop-{run}"));
-    std::fs::create_dir_all(&tmp)?;
+    // The run's private folder (mode 0700, a random name: no other user can read, replace or
+    // pre-create what the processes exchange here), removed when the run ends.
+    let private = tempfile::Builder::new()
+        .prefix(&format!("coop-{run}-"))
+        .tempdir()
+        .context("creating the run's private folder")?;
+    let tmp = private.path().to_path_buf();
     let report_path = tmp.join("recorder.json");
     let netem_stats = tmp.join("netem.json");
+    let copy = tmp.join("scenario.toml");
+    std::fs::write(&copy, opts.scenario_text.as_bytes())
+        .with_context(|| format!("writing {}", copy.display()))?;
     let scen = opts.scenario_path.display().to_string();
     let mut common = vec![
         "--scenario".to_string(),
         scen,
+        "--scenario-copy".to_string(),
+        copy.display().to_string(),
+        "--scenario-sha256".to_string(),
+        sha.clone(),
         "--run-id".to_string(),
         run.to_string(),
     ];
+    if let Some(h) = opts.host {
+        common.push("--host".into());
+        common.push(scenario.hosts[h].name.clone());
+    }
     if opts.mode == Mode::LockStep {
         common.push("--lockstep".into());
     }
@@ -362,6 +435,7 @@ pub fn run(
             name: format!("agent {}", a.name),
             args,
             child: None,
+            elsewhere: !here(i),
             essential: false,
             restart: opts.restart.unwrap_or(if a.restart_on_failure {
                 Restart::OnFailure
@@ -380,6 +454,7 @@ pub fn run(
         name: "netem".into(),
         args,
         child: None,
+        elsewhere: false,
         essential: opts.mode == Mode::LockStep,
         restart: opts.restart.unwrap_or(Restart::Never),
     });
@@ -394,11 +469,15 @@ pub fn run(
         name: "recorder".into(),
         args,
         child: None,
+        elsewhere: false,
         essential: true,
         restart: Restart::Never,
     });
     let mut l = Launcher {
-        exe: std::env::current_exe().context("finding the coop binary")?,
+        exe: match &opts.child_exe {
+            Some(exe) => exe.clone(),
+            None => std::env::current_exe().context("finding the coop binary")?,
+        },
         procs,
         ticks,
         acks,
@@ -416,10 +495,14 @@ pub fn run(
         }
     }
     for i in 0..l.procs.len() {
-        l.spawn(i)?;
+        if !l.procs[i].elsewhere {
+            l.spawn(i)?;
+        }
     }
-    let everyone: Vec<u32> = (0..l.procs.len() as u32).collect();
-    let agents: Vec<u32> = (0..n as u32).collect();
+    let everyone: Vec<u32> = (0..l.procs.len() as u32)
+        .filter(|i| !l.procs[*i as usize].elsewhere)
+        .collect();
+    let agents: Vec<u32> = (0..n as u32).filter(|i| here(*i as usize)).collect();
     let (netem, recorder) = (n as u32, n as u32 + 1);
     let steps = {
         let d = opts.duration_s.unwrap_or(scenario.duration_s);
@@ -428,22 +511,63 @@ pub fn run(
     let body = (|| -> anyhow::Result<()> {
         l.wait_acks(Phase::Ready, 0, &everyone, Duration::from_secs(20))?;
         l.start = Instant::now();
-        let started = format!("run {run} started with {} processes", l.procs.len());
+        let started = format!(
+            "run {run} started with {} processes: {steps} control steps of {} s",
+            l.procs.len(),
+            scenario.period_s
+        );
         l.event("launcher", started);
         match opts.mode {
             Mode::LockStep => {
                 let t = Duration::from_secs(5);
-                for k in 0..=steps {
-                    l.send(Phase::Netem, k)?;
-                    l.wait_acks(Phase::Netem, k, &[netem], t)?;
-                    l.send(Phase::Agents, k)?;
-                    l.wait_acks(Phase::Agents, k, &agents, t)?;
-                    l.send(Phase::Record, k)?;
-                    l.wait_acks(Phase::Record, k, &[recorder], t)?;
+                // One phase on this host: tick its processes, wait for their acks.
+                let local = |l: &mut Launcher, phase: Phase, k: u64| -> anyhow::Result<()> {
+                    let who: &[u32] = match phase {
+                        Phase::Netem => &[netem],
+                        Phase::Agents => &agents,
+                        _ => &[recorder],
+                    };
+                    l.send(phase, k)?;
+                    l.wait_acks(phase, k, who, t)
+                };
+                let phases = [Phase::Netem, Phase::Agents, Phase::Record];
+                match across.as_mut() {
+                    None => {
+                        for k in 0..=steps {
+                            for phase in phases {
+                                local(&mut l, phase, k)?;
+                            }
+                        }
+                    }
+                    // The leading host ticks every host: its own processes, then the other
+                    // launchers, and waits for all before the next phase.
+                    Some(h) if h.leader => {
+                        for k in 0..=steps {
+                            for phase in phases {
+                                h.send_tick(phase, k)?;
+                                local(&mut l, phase, k)?;
+                                h.wait_acks(phase, k, t)?;
+                            }
+                        }
+                    }
+                    // The others relay each of its ticks to their processes and ack it.
+                    Some(h) => loop {
+                        let (phase, k) = h.next_tick(Duration::from_secs(30))?;
+                        local(&mut l, phase, k)?;
+                        h.ack(phase, k)?;
+                        if phase == Phase::Record && k >= steps {
+                            break;
+                        }
+                    },
                 }
             }
             Mode::RealTime => {
-                let start = MonotonicClock::read() + 100_000_000;
+                let start = match across.as_mut() {
+                    Some(h) => h.start_together(
+                        opts.meet_timeout.unwrap_or(super::rendezvous::MEET_TIMEOUT),
+                    )?,
+                    None => MonotonicClock::read() + 100_000_000,
+                };
                 l.send(Phase::Start, start)?;
                 l.event(
                     "launcher",
@@ -473,8 +597,8 @@ pub fn run(
                     if alive.iter().all(|i| done.contains(i)) {
                         break;
                     }
-                    if INTERRUPTED.load(Ordering::SeqCst) {
-                        return Err(anyhow!("interrupted (Ctrl-C)"));
+                    if let Some(sig) = signals::stop_requested() {
+                        return Err(anyhow!("stopped by {}", signals::name(sig)));
                     }
                     if since.elapsed() > limit {
                         return Err(anyhow!(
@@ -486,19 +610,44 @@ pub fn run(
                     if l.supervise()? {
                         return Err(anyhow!("{}", l.failure.clone().unwrap_or_default()));
                     }
+                    if let Some(h) = across.as_mut() {
+                        for what in h.presence() {
+                            if what.contains("left the run") {
+                                l.failure.get_or_insert(what.clone());
+                            }
+                            l.event("launcher", what);
+                        }
+                    }
                     status.update();
                 }
                 status.finish();
+                // Packets to and from the other hosts are still on their way: wait for the
+                // hosts still running before the emulator stops counting.
+                if let Some(h) = across.as_mut() {
+                    let late = h.finish_together(Duration::from_secs(5))?;
+                    if !late.is_empty() {
+                        l.event(
+                            "launcher",
+                            format!(
+                                "host(s) {} did not finish within 5 s of this one",
+                                late.join(", ")
+                            ),
+                        );
+                    }
+                }
             }
         }
         Ok(())
     })();
     if let Err(e) = &body {
         let msg = format!("{e:#}");
-        if msg.contains("interrupted") {
+        if let Some(sig) = signals::stop_requested() {
             l.event(
                 "launcher",
-                "interrupted by Ctrl-C; stopping every process".into(),
+                format!(
+                    "stopped by {}; robots to a safe stop, recording finished",
+                    signals::name(sig)
+                ),
             );
         }
         l.failure.get_or_insert(msg);
@@ -513,8 +662,18 @@ pub fn run(
             let hop = read_json(&netem_stats);
             let mut summary = rep.summary;
             summary.wall_time_s = wall;
+            if let Some(e) = &rep.recording_error {
+                let what = format!("recording failed: {e}");
+                l.event("recorder", what.clone());
+                l.failure.get_or_insert(what);
+            }
+            // The agents' events (stalls, silent ends) beside the processes', in time order.
+            l.events.extend(rep.events.iter().cloned());
+            l.events.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
             // The per-link ledger: the emulator's link counters with the receiving agent's.
-            if let Some(links) = read_json::<Vec<[coop_network::LinkStats; 2]>>(&netem_links) {
+            if let Some(links) =
+                read_json::<Vec<[Option<coop_network::LinkStats>; 2]>>(&netem_links)
+            {
                 summary.links = link_ledger(scenario, &links, &rep.agents);
             }
             Some(RunSummary {
@@ -525,6 +684,8 @@ pub fn run(
                         Mode::LockStep => "lock-step".into(),
                         Mode::RealTime => "real-time".into(),
                     },
+                    host: opts.host.map(|h| scenario.hosts[h].name.clone()),
+                    joined_hosts: Vec::new(),
                     agents: rep.agents,
                     agent_to_netem_ns: hop.filter(|h: &coop_rt::LatencySummary| h.count > 0),
                     events: l.events.clone(),
@@ -534,35 +695,60 @@ pub fn run(
         }
         None => None,
     };
-    let _ = std::fs::remove_dir_all(&tmp);
+    drop(private);
     Ok((summary, l.failure.clone()))
 }
 
 /// Each directed link's ledger, as `coop sim` makes it: the emulator's link counters
-/// (`links[e][d]`, d = 0 is a -> b) with its receiver's end (the last sample the recorder saw).
+/// (`links[e][d]`, d = 0 is a -> b) with its sender's and receiver's ends (the last samples the
+/// recorder saw). Across hosts a host's emulator has the links into its own agents only (`None`
+/// for the others): `coop join` puts the hosts' ledgers together.
 fn link_ledger(
     scenario: &coop_scenario::Scenario,
-    links: &[[coop_network::LinkStats; 2]],
+    links: &[[Option<coop_network::LinkStats>; 2]],
     agents: &[super::record::AgentRunReport],
 ) -> Vec<coop_engine::summary::LinkSummary> {
-    coop_engine::summary::link_ledger(
+    let stats = |e: usize, d: usize| links.get(e).and_then(|pair| pair[d]);
+    // The links this host's emulator emulated, by (from, to).
+    let here: Vec<(&str, &str)> = scenario
+        .edges
+        .iter()
+        .enumerate()
+        .flat_map(|(e, spec)| {
+            let names = [&scenario.agents[spec.a].name, &scenario.agents[spec.b].name];
+            (0..2)
+                .filter(move |d| stats(e, *d).is_some())
+                .map(move |d| (names[d].as_str(), names[1 - d].as_str()))
+        })
+        .collect();
+    let mut all = coop_engine::summary::link_ledger(
         scenario,
-        |e, d| links.get(e).map_or_else(Default::default, |pair| pair[d]),
-        |to, e| {
-            let end = agents.get(to)?.ends.iter().find(|x| x.edge as usize == e)?;
-            Some(coop_network::ReceiveStats {
-                packets_received: end.received,
-                packets_late: end.late,
-                packets_rejected: end.rejected,
-                energy_used_j: end.energy_used_j,
-                ..Default::default()
-            })
+        |e, d| stats(e, d).unwrap_or_default(),
+        |agent, e| {
+            let end = agents
+                .get(agent)?
+                .ends
+                .iter()
+                .find(|x| x.edge as usize == e)?;
+            Some(end.counters())
         },
-    )
+    );
+    all.retain(|l| here.contains(&(l.from.as_str(), l.to.as_str())));
+    all
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {
     serde_json::from_slice(&std::fs::read(path).ok()?).ok()
+}
+
+/// SHA-256 of `bytes`, lower-case hex: how a child checks it runs the bytes the launcher
+/// validated.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// CPUs agents may be pinned to (core_affinity's count, at least 1).

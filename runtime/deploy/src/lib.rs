@@ -13,14 +13,23 @@
 //! `CLOCK_MONOTONIC` from it, the emulator wakes on arrivals and release instants and lets each
 //! packet go in time for the agent step the simulator would deliver it at ([`release`]), the
 //! recorder drains every 10 ms. [`timing`] breaks a step and a packet's trip into stages.
+//!
+//! Across hosts ([`hosts`]): each host runs this shape for its own agents; links between hosts
+//! and the agents' samples go over Zenoh, the launchers meet and pace each other
+//! ([`rendezvous`]), and every recorder sees every agent ([`samples_across`]).
 
 pub mod agent;
 pub mod control;
+pub mod hosts;
+pub mod join;
 pub mod launch;
 pub mod netem;
 pub mod record;
 pub mod release;
+pub mod rendezvous;
 pub mod robot;
+pub mod samples_across;
+pub mod signals;
 pub mod status;
 pub mod timing;
 

@@ -28,7 +28,11 @@ use super::wire::{Phase, WireWave, NETEM};
 use coop_engine;
 use coop_network::{Link, WavePacket};
 use coop_rt::{MonotonicClock, RtRequest};
-use coop_transport::{Receiver, Sender, TransportNode, Waiter};
+use coop_transport::zenoh::ArrivalSignal;
+use coop_transport::{
+    PacketReceiver, PacketSender, Receiver, Sender, TransportNode, Waiter, ZenohPacketReceiver,
+    ZenohPacketSender,
+};
 
 /// Longest sleep with nothing due: the stop tick also rings, this only bounds a lost ring.
 const IDLE_WAIT_NS: u64 = 100_000_000;
@@ -90,22 +94,101 @@ impl Stamps {
     }
 }
 
-/// One directed link and its two services: tx (sender → emulator), rx (emulator → receiver).
+/// One directed link this host emulates (its receiver runs here): where its packets come from
+/// (the sender's tx service on this host, or Zenoh from the sender's host: [`PacketReceiver`]),
+/// the link model, and the receiver's rx service.
 pub struct DirectedLink {
     pub link: Link,
-    tx: Receiver<WireWave>,
+    tx: Box<dyn PacketReceiver<WireWave>>,
     rx: Sender<WireWave>,
+    /// The sender runs on another host: its packets enter the link when they arrive here
+    /// (the network's own delay comes on top of the scenario's), and its stamps, taken on
+    /// another clock, are not used.
+    remote_sender: bool,
     stamps: Stamps,
+    /// The sender's last sequence number and cumulative sent energy seen on tx.
+    last_from_sender: Option<(u64, f64)>,
+    /// Packets published on rx so far (each carries the count before it, see
+    /// [`WireWave::release_seq`]).
+    released: u64,
+}
+
+/// A directed link whose sender runs on this host and whose receiver on another: this host
+/// only forwards its packets; the receiver's host emulates the link.
+pub struct ForwardLink {
+    tx: Receiver<WireWave>,
+    out: ZenohPacketSender<WireWave>,
+    pub forwarded: u64,
+}
+
+impl ForwardLink {
+    pub fn new(tx: Receiver<WireWave>, out: ZenohPacketSender<WireWave>) -> Self {
+        Self {
+            tx,
+            out,
+            forwarded: 0,
+        }
+    }
+
+    /// Sends on whatever the agent published. Stamps of this host's clock are cleared: the
+    /// other host cannot compare them with its own (its statistics use only its own clock).
+    fn forward(&mut self) -> anyhow::Result<()> {
+        while let Some(mut w) = self.tx.try_receive()? {
+            w.sent_ns = 0;
+            w.netem_in_ns = 0;
+            w.netem_out_ns = 0;
+            w.due_ns = 0;
+            w.due_k = super::wire::NO_STEP;
+            self.out.send(w)?;
+            self.forwarded += 1;
+        }
+        Ok(())
+    }
 }
 
 impl DirectedLink {
     pub fn new(link: Link, tx: Receiver<WireWave>, rx: Sender<WireWave>) -> Self {
+        Self::with_source(link, Box::new(tx), rx, false)
+    }
+
+    /// A link whose sender runs on another host, received over Zenoh.
+    pub fn remote(link: Link, tx: ZenohPacketReceiver<WireWave>, rx: Sender<WireWave>) -> Self {
+        Self::with_source(link, Box::new(tx), rx, true)
+    }
+
+    fn with_source(
+        link: Link,
+        tx: Box<dyn PacketReceiver<WireWave>>,
+        rx: Sender<WireWave>,
+        remote_sender: bool,
+    ) -> Self {
         Self {
             link,
             tx,
             rx,
+            remote_sender,
             stamps: Stamps::new(),
+            last_from_sender: None,
+            released: 0,
         }
+    }
+
+    /// Offers a packet read from tx to the link at `t_in_s`. A jump in the sender's sequence
+    /// numbers means the tx queue overflowed while this emulator was stopped: those packets
+    /// count as sent and lost on the link, with the energy the sender's cumulative counter says
+    /// they carried, so the ledger balances (a number that goes back is a restarted sender).
+    fn offer(&mut self, w: &WireWave, t_in_s: f64) {
+        let p = &w.packet;
+        if let Some((last_seq, last_energy_j)) = self.last_from_sender {
+            if p.seq > last_seq + 1 {
+                let missing = p.seq - last_seq - 1;
+                let energy_j =
+                    (p.energy_sent_j - last_energy_j - self.link.packet_energy_j(p)).max(0.0);
+                self.link.record_lost_before_link(missing, energy_j);
+            }
+        }
+        self.last_from_sender = Some((p.seq, p.energy_sent_j));
+        self.link.send(p, t_in_s);
     }
 
     /// The release of the first packet in flight (`at_ns` = [`NOTHING`] when there is none).
@@ -120,9 +203,15 @@ impl DirectedLink {
     }
 }
 
-/// The emulator: its links and, in real time, its statistics.
+/// The emulator: the links it emulates, those it forwards to other hosts, and in real time its
+/// statistics.
 pub struct Emulator {
     links: Vec<DirectedLink>,
+    /// `(edge, direction)` of each of `links` (direction 0: a -> b).
+    ids: Vec<(usize, usize)>,
+    forwards: Vec<ForwardLink>,
+    /// Rung by Zenoh when a packet from another host arrives.
+    arrival: Option<ArrivalSignal>,
     /// Real time: release instant of each link's first packet ([`NOTHING`]: none in flight).
     next_at: Vec<u64>,
     pub stats: NetemStats,
@@ -131,43 +220,113 @@ pub struct Emulator {
 /// [`Emulator::next_at`] of a link with nothing in flight.
 const NOTHING: u64 = u64::MAX;
 
-fn publish(rx: &Sender<WireWave>, w: WireWave, error: &mut Option<anyhow::Error>) {
+/// Publishes `w` on a link's rx service, numbered by the link's count of released packets
+/// ([`WireWave::release_seq`]); keeps the first error.
+fn publish(
+    rx: &Sender<WireWave>,
+    released: &mut u64,
+    mut w: WireWave,
+    error: &mut Option<anyhow::Error>,
+) {
+    w.release_seq = *released;
+    *released += 1;
     if let Err(e) = rx.send(w) {
         error.get_or_insert(e.into());
     }
 }
 
+/// How long a lock-step emulator waits for another host's packets of a step (its marker).
+const REMOTE_STEP_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(5);
+
 impl Emulator {
-    /// Allocates the statistics once.
+    /// Emulates `links`, in edge order `[a -> b, b -> a]` for each edge (one host). Allocates
+    /// the statistics once.
     pub fn new(links: Vec<DirectedLink>) -> Self {
+        let ids = (0..links.len()).map(|i| (i / 2, i % 2)).collect();
+        Self::across_hosts(links, ids, Vec::new(), None)
+    }
+
+    /// Emulates `links` (`ids[i]` = (edge, direction) of `links[i]`) and forwards `forwards`;
+    /// `arrival` is rung when packets from other hosts arrive.
+    pub fn across_hosts(
+        links: Vec<DirectedLink>,
+        ids: Vec<(usize, usize)>,
+        forwards: Vec<ForwardLink>,
+        arrival: Option<ArrivalSignal>,
+    ) -> Self {
         Self {
             next_at: vec![NOTHING; links.len()],
             links,
+            ids,
+            forwards,
+            arrival,
             stats: NetemStats::default(),
         }
+    }
+
+    /// Packets forwarded to other hosts, per forwarded link.
+    pub fn forwarded(&self) -> Vec<u64> {
+        self.forwards.iter().map(|f| f.forwarded).collect()
+    }
+
+    /// Offers what every link's source has; a link from another host is waited for until its
+    /// sender closed step `k` (lock-step), at most [`REMOTE_STEP_TIMEOUT`].
+    fn offer_step(&mut self, k: u64, t_s: f64) -> anyhow::Result<()> {
+        for f in &mut self.forwards {
+            f.forward()?;
+            f.out.end_of_step(k)?;
+        }
+        let since = std::time::Instant::now();
+        for l in &mut self.links {
+            loop {
+                while let Some(w) = l.tx.try_receive()? {
+                    l.offer(&w, t_s);
+                }
+                if l.tx.step_complete(k) {
+                    break;
+                }
+                if since.elapsed() > REMOTE_STEP_TIMEOUT {
+                    return Err(anyhow::anyhow!(
+                        "the packets of step {k} from another host did not arrive within {} s",
+                        REMOTE_STEP_TIMEOUT.as_secs()
+                    ));
+                }
+                match &self.arrival {
+                    Some(a) => {
+                        let mut pfd = libc::pollfd {
+                            fd: a.raw_fd(),
+                            events: libc::POLLIN,
+                            revents: 0,
+                        };
+                        // SAFETY: one valid pollfd on our eventfd, 10 ms.
+                        unsafe { libc::poll(&mut pfd, 1, 10) };
+                        a.drain();
+                    }
+                    None => std::thread::sleep(std::time::Duration::from_millis(1)),
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Lock-step tick k: offers the packets sent at step k-1 (at `(k-1) Ts`), then releases
     /// those due by `k Ts`.
     pub fn lockstep_tick(&mut self, k: u64, ts: f64) -> anyhow::Result<()> {
         if k > 0 {
-            let t_prev = (k - 1) as f64 * ts;
-            for l in &mut self.links {
-                while let Some(w) = l.tx.try_receive()? {
-                    l.link.send(&w.packet, t_prev);
-                }
-            }
+            self.offer_step(k - 1, (k - 1) as f64 * ts)?;
         }
         let t = k as f64 * ts;
         let mut error = None;
         for l in &mut self.links {
-            let rx = &l.rx;
-            l.link.deliver_due(t, |p| {
+            let DirectedLink {
+                link, rx, released, ..
+            } = l;
+            link.deliver_due(t, |p| {
                 let now = MonotonicClock::read();
                 let mut w = WireWave::sent(*p, 0);
                 w.netem_in_ns = now;
                 w.netem_out_ns = now;
-                publish(rx, w, &mut error);
+                publish(rx, released, w, &mut error);
             });
         }
         error.map_or(Ok(()), Err)
@@ -176,26 +335,36 @@ impl Emulator {
     /// Lock-step, at Stop: the last step's packets were sent but are never due; count them on
     /// their links as the simulator does (sent at t = steps * Ts, then in flight).
     pub fn lockstep_finish(&mut self, steps: u64, ts: f64) -> anyhow::Result<()> {
-        let t_last = steps as f64 * ts;
-        for l in &mut self.links {
-            while let Some(w) = l.tx.try_receive()? {
-                l.link.send(&w.packet, t_last);
-            }
-        }
-        Ok(())
+        self.offer_step(steps, steps as f64 * ts)
     }
 
-    /// Every link's counters, as pairs `[a -> b, b -> a]` in edge order.
-    pub fn link_stats(&self) -> Vec<[coop_network::LinkStats; 2]> {
+    /// Every link's counters, as pairs `[a -> b, b -> a]` for `edges` edges in edge order; a
+    /// link another host emulates reads `None`.
+    pub fn link_stats(&self, edges: usize) -> Vec<[Option<coop_network::LinkStats>; 2]> {
+        let mut out = vec![[None, None]; edges];
+        for (l, (e, d)) in self.links.iter().zip(&self.ids) {
+            out[*e][*d] = Some(*l.link.stats());
+        }
+        out
+    }
+
+    /// Frames refused and dropped for a full queue on each link from another host, by
+    /// (edge, direction).
+    pub fn remote_rejections(&self) -> Vec<((usize, usize), u64, u64)> {
         self.links
-            .chunks(2)
-            .map(|p| [*p[0].link.stats(), *p[1].link.stats()])
+            .iter()
+            .zip(&self.ids)
+            .filter(|(l, _)| l.remote_sender)
+            .map(|(l, id)| (*id, l.tx.rejected(), l.tx.overflowed()))
             .collect()
     }
 
     /// Real time: offers every waiting packet to its link at its nominal send time and
     /// refreshes the release instant of the links that got one. RT-safe.
     pub fn take(&mut self, schedule: &ReleaseSchedule) -> anyhow::Result<()> {
+        for f in &mut self.forwards {
+            f.forward()?;
+        }
         for (l, next) in self.links.iter_mut().zip(self.next_at.iter_mut()) {
             let mut got = false;
             while let Some(w) = l.tx.try_receive()? {
@@ -206,7 +375,14 @@ impl Emulator {
                         .record(in_ns.saturating_sub(w.sent_ns));
                 }
                 l.stamps.put(w.packet.seq, w.sent_ns, in_ns);
-                l.link.send(&w.packet, w.packet.t_send_s);
+                // From another host a packet enters the link when it arrives here, on this
+                // host's clock: the scenario's delay comes on top of the network's.
+                let t_in_s = if l.remote_sender {
+                    schedule.run_time_s(in_ns).max(w.packet.t_send_s)
+                } else {
+                    w.packet.t_send_s
+                };
+                l.offer(&w, t_in_s);
                 got = true;
             }
             if got {
@@ -231,7 +407,11 @@ impl Emulator {
                 continue;
             }
             let DirectedLink {
-                link, rx, stamps, ..
+                link,
+                rx,
+                stamps,
+                released,
+                ..
             } = l;
             while let Some((due_s, p)) = link.peek_next() {
                 let r = schedule.release(due_s, p.t_send_s);
@@ -252,8 +432,9 @@ impl Emulator {
                         netem_out_ns: out_ns,
                         due_ns: r.at_ns,
                         due_k: r.k,
+                        release_seq: 0,
                     };
-                    publish(rx, w, &mut error);
+                    publish(rx, released, w, &mut error);
                 });
                 if let Some(e) = error.take() {
                     return Err(e);
@@ -285,14 +466,21 @@ impl Emulator {
             }
             let now = MonotonicClock::read();
             let next = self.release_due(schedule, now)?;
-            if rung && stop()? {
+            if (rung || super::signals::stop_requested().is_some()) && stop()? {
+                // What agents published up to the stop is on its links (in flight), not lost.
+                self.take(schedule)?;
                 return Ok(());
             }
             let deadline = next
                 .map(|n| n.max(MonotonicClock::read() + MIN_SLEEP_NS))
                 .unwrap_or(NOTHING)
                 .min(now + IDLE_WAIT_NS);
-            let rings = coop_transport::wait_until(waiter, deadline, service)?;
+            let rings = coop_transport::wait_until_either(
+                waiter,
+                self.arrival.as_ref(),
+                deadline,
+                service,
+            )?;
             // The idle bound also looks for a stop whose ring was lost.
             rung = rings > 0 || MonotonicClock::read() >= now + IDLE_WAIT_NS;
         }
@@ -317,7 +505,8 @@ pub fn run(
             std::fs::write(&path, json)?;
         }
         if let Some(path) = links {
-            std::fs::write(&path, serde_json::to_vec(&s.link_stats())?)?;
+            let edges = ctl.scenario.edges.len();
+            std::fs::write(&path, serde_json::to_vec(&s.link_stats(edges))?)?;
         }
         if let (Some(dir), Mode::RealTime) = (timing::timing_dir(), ctl.mode) {
             timing::write_report(&dir, timing::NETEM_FILE, &s.stats.report(lead_ns))?;
@@ -330,30 +519,75 @@ fn run_inner(ctl: &Control, slot: &mut Option<Emulator>, lead: &mut u64) -> anyh
     let sc = &ctl.scenario;
     let node = TransportNode::named(NETEM).create()?;
     let svc = &ctl.services;
+    // Across hosts this emulator speaks Zenoh for the links that cross: it forwards what its
+    // agents send to another host, and emulates what arrives for them.
+    let here = ctl.host;
+    let zenoh = match here {
+        Some(h) => Some(super::hosts::emulator_node(sc, h, &ctl.run)?),
+        None => None,
+    };
+    let arrival = match &zenoh {
+        Some(_) => Some(ArrivalSignal::new()?),
+        None => None,
+    };
+    let on_here = |agent: usize| here.is_none_or(|h| sc.agents[agent].host == h);
     let mut links = Vec::new();
-    // Link pairs in the simulator's order: [a -> b, b -> a].
+    let mut ids = Vec::new();
+    let mut forwards = Vec::new();
+    // Links in the simulator's order: [a -> b, b -> a] per edge.
     for (e, pair) in coop_engine::links(sc)
         .map_err(anyhow::Error::new)?
         .into_iter()
         .enumerate()
     {
-        let (a, b) = (
-            &sc.agents[sc.edges[e].a].name,
-            &sc.agents[sc.edges[e].b].name,
-        );
-        let [ab, ba] = pair;
-        links.push(DirectedLink::new(
-            ab,
-            svc.link_tx_receiver(&node, a, b)?,
-            svc.link_rx_sender(&node, a, b)?,
-        ));
-        links.push(DirectedLink::new(
-            ba,
-            svc.link_tx_receiver(&node, b, a)?,
-            svc.link_rx_sender(&node, b, a)?,
-        ));
+        let ends = [sc.edges[e].a, sc.edges[e].b];
+        for (d, link) in pair.into_iter().enumerate() {
+            let (from, to) = (ends[d], ends[1 - d]);
+            let (fname, tname) = (&sc.agents[from].name, &sc.agents[to].name);
+            let id = (2 * e + d) as u32;
+            match (on_here(from), on_here(to)) {
+                (true, true) => {
+                    links.push(DirectedLink::new(
+                        link,
+                        svc.link_tx_receiver(&node, fname, tname)?,
+                        svc.link_rx_sender(&node, fname, tname)?,
+                    ));
+                    ids.push((e, d));
+                }
+                (true, false) => {
+                    let z = zenoh.as_ref().expect("a host's emulator has a Zenoh node");
+                    let key = super::hosts::link_key(fname, tname);
+                    let out = match ctl.mode {
+                        Mode::LockStep => ZenohPacketSender::reliable(z, &key, id)?,
+                        Mode::RealTime => ZenohPacketSender::best_effort(z, &key, id)?,
+                    };
+                    forwards.push(ForwardLink::new(
+                        svc.link_tx_receiver(&node, fname, tname)?,
+                        out,
+                    ));
+                }
+                (false, true) => {
+                    let z = zenoh.as_ref().expect("a host's emulator has a Zenoh node");
+                    let key = super::hosts::link_key(fname, tname);
+                    let rx = ZenohPacketReceiver::new(
+                        z,
+                        &key,
+                        id,
+                        super::hosts::REMOTE_QUEUE,
+                        arrival.clone().expect("with a Zenoh node"),
+                    )?;
+                    links.push(DirectedLink::remote(
+                        link,
+                        rx,
+                        svc.link_rx_sender(&node, fname, tname)?,
+                    ));
+                    ids.push((e, d));
+                }
+                (false, false) => {}
+            }
+        }
     }
-    let net = slot.insert(Emulator::new(links));
+    let net = slot.insert(Emulator::across_hosts(links, ids, forwards, arrival));
     let ts = sc.period_s;
     let port = ctl.port(&node, NETEM, sc.agents.len() as u32)?;
     port.ack(Phase::Ready, 0)?;

@@ -4,20 +4,21 @@
 //! drains every 10 ms; a round k is written once every live agent has sent k (or has moved on).
 
 use super::control::{Control, Mode};
-use super::wire::{AgentOut, Phase, RECORDER};
+use super::wire::{AgentOut, EndOut, Phase, RECORDER};
 use anyhow::Context;
-use coop_agents::potentials::EdgePotential;
 use coop_engine::agent::V2;
 use coop_engine::observe::{AgentSample, EdgeSample, RunObserver};
-use coop_engine::summary::{AgentSummary, EdgeSummary, EnergySummary, LinkSummary, Summary};
-use coop_engine::{self, build, node};
-use coop_network::ChannelLedger;
+use coop_engine::stats::{AgentEnd, AgentStep, EndSample, RunStats};
+use coop_engine::summary::{LinkSummary, Summary};
+use coop_engine::{self, build};
 use coop_record::{ExtraChannel, McapRecorder};
-use coop_scenario::Method;
 use coop_transport::{Receiver, TransportNode};
 use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::time::Duration;
+
+/// Lock-step: how long a recorder waits for another host's samples of a step.
+const REMOTE_STEP_WAIT: Duration = Duration::from_secs(5);
 
 /// Per-agent timing and liveness, for the run summary.
 #[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize, PartialEq)]
@@ -32,12 +33,15 @@ pub struct AgentRunReport {
     /// restarted peer rejoined).
     #[serde(default)]
     pub ends_silent_at_end: u32,
-    /// Its receiving ends at its last sample, for the run's per-link ledger.
+    /// Its edge ends at its last sample, for the run's per-link ledger.
     #[serde(default)]
     pub ends: Vec<EndReport>,
     pub cycles: u64,
     pub deadline_misses: u64,
     pub skipped: u64,
+    /// Cycles that woke far too late (the process was stopped or starved); each is an event.
+    #[serde(default)]
+    pub stalls: u64,
     /// Wake-up latency (ns): p50, p90, p99, p99.9, p99.99, max (real time only).
     pub wake_latency_ns: Option<[u64; 6]>,
     /// Compute time (ns): p50, p99, max.
@@ -46,16 +50,85 @@ pub struct AgentRunReport {
     pub netem_to_agent_ns: Option<[u64; 3]>,
 }
 
-/// One receiving end of an agent at its last sample.
+/// One edge end of an agent at its last sample: its counters for the run's link ledger
+/// (`coop_network::EndCounters`, under the names the run summary has always used).
 #[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize, PartialEq)]
 pub struct EndReport {
     pub edge: u32,
     /// 0: the agent is the edge's `a`, 1: its `b`.
     pub slot: u32,
+    /// Packets handed to this end: used, late (stale, duplicate, superseded), rejected, and
+    /// buffered at the end (`waiting`).
     pub received: u64,
+    #[serde(default)]
+    pub used: u64,
     pub late: u64,
     pub rejected: u64,
+    #[serde(default)]
+    pub waiting: u64,
+    /// Packets this end sent on its outgoing link.
+    #[serde(default)]
+    pub sent: u64,
+    /// Energy drawn from the channel (packet level), released at the port, sent in packets and
+    /// emitted at the port (J).
     pub energy_used_j: f64,
+    #[serde(default)]
+    pub energy_released_j: f64,
+    #[serde(default)]
+    pub energy_sent_j: f64,
+    #[serde(default)]
+    pub energy_emitted_j: f64,
+    /// Scaled coupling: loop samples with several solutions, and the profile piece taken
+    /// (inner, outer, flat).
+    #[serde(default)]
+    pub loop_multiple: u64,
+    #[serde(default)]
+    pub loop_taken: [u64; 3],
+    /// Packets released towards it that its receive queue dropped (it was stopped): lost.
+    #[serde(default)]
+    pub rx_dropped: u64,
+}
+
+impl EndReport {
+    /// The report of end `(edge, slot)` with counters `c`.
+    pub fn new(edge: u32, slot: u32, c: &coop_network::EndCounters) -> Self {
+        Self {
+            edge,
+            slot,
+            received: c.packets_received,
+            used: c.packets_used,
+            late: c.packets_late,
+            rejected: c.packets_rejected,
+            waiting: c.packets_waiting,
+            sent: c.packets_sent,
+            energy_used_j: c.energy_drawn_j,
+            energy_released_j: c.energy_released_j,
+            energy_sent_j: c.energy_sent_j,
+            energy_emitted_j: c.energy_emitted_j,
+            loop_multiple: c.loop_multiple,
+            loop_taken: c.loop_taken,
+            rx_dropped: c.packets_dropped,
+        }
+    }
+
+    /// The counters it reports.
+    pub fn counters(&self) -> coop_network::EndCounters {
+        coop_network::EndCounters {
+            packets_received: self.received,
+            packets_used: self.used,
+            packets_late: self.late,
+            packets_rejected: self.rejected,
+            packets_waiting: self.waiting,
+            packets_dropped: self.rx_dropped,
+            energy_drawn_j: self.energy_used_j,
+            energy_released_j: self.energy_released_j,
+            packets_sent: self.sent,
+            energy_sent_j: self.energy_sent_j,
+            energy_emitted_j: self.energy_emitted_j,
+            loop_multiple: self.loop_multiple,
+            loop_taken: self.loop_taken,
+        }
+    }
 }
 
 /// What the recorder hands the launcher.
@@ -63,28 +136,32 @@ pub struct EndReport {
 pub struct RecorderReport {
     pub summary: Summary,
     pub agents: Vec<AgentRunReport>,
-}
-
-struct EdgeStats {
-    last_above_cm: Option<f64>,
-    last_above_mm: Option<f64>,
-    error: f64,
+    /// Why the MCAP file could not be written whole (a full disk, ...): the run then fails,
+    /// naming the file, while the summary is still written.
+    #[serde(default)]
+    pub recording_error: Option<String>,
+    /// What happened to the agents while they ran: stalls (a stopped or starved process),
+    /// ends going silent and coming back.
+    #[serde(default)]
+    pub events: Vec<super::launch::ProcessEvent>,
 }
 
 struct Aggregate {
     sc: coop_scenario::Scenario,
-    steps: u64,
-    couplings: Vec<coop_network::Coupling<2>>,
-    ledgers: Vec<ChannelLedger>,
-    edges: Vec<EdgeStats>,
-    hd_prev: Option<f64>,
-    hd_max_increase: f64,
+    /// The run's bookkeeping, the simulator's (same calls, same order).
+    stats: RunStats,
     last: Vec<Option<AgentOut>>,
     reports: Vec<AgentRunReport>,
     mcap: Option<McapRecorder>,
     /// Real time: one MCAP channel per agent, `/timing/<agent>`, a message per control cycle.
     timing: Vec<ExtraChannel>,
+    /// The run's events so far, and their MCAP channel `/events`.
+    events: Vec<super::launch::ProcessEvent>,
+    events_channel: Option<ExtraChannel>,
 }
+
+/// JSON Schema of the `/events` messages.
+const EVENT_SCHEMA: &str = r#"{"type":"object","properties":{"t":{"type":"number","description":"run time (s)"},"process":{"type":"string"},"what":{"type":"string"}},"required":["t","process","what"]}"#;
 
 /// JSON Schema of the `/timing/<agent>` messages.
 const TIMING_SCHEMA: &str = r#"{"type":"object","properties":{"k":{"type":"integer"},"cycles":{"type":"integer"},"deadline_misses":{"type":"integer"},"skipped":{"type":"integer"},"wake_latency_ns":{"type":"integer"},"compute_ns":{"type":"integer"},"wake_q_ns":{"type":"array","items":{"type":"integer"},"description":"final message only: p50, p90, p99, p99.9, p99.99, max"},"compute_q_ns":{"type":"array","items":{"type":"integer"},"description":"final message only: p50, p99, max"}},"required":["k","cycles","deadline_misses","skipped","wake_latency_ns","compute_ns"]}"#;
@@ -130,36 +207,31 @@ impl Aggregate {
         let samples = &held[..];
         let ts = self.sc.period_s;
         let t = k as f64 * ts;
-        let mut hd = 0.0;
-        let rpbc = self.sc.method == Method::RPbc;
+        self.stats.begin_step();
         for (e, spec) in self.sc.edges.iter().enumerate() {
-            let (Some(sa), Some(sb)) = (&samples[spec.a], &samples[spec.b]) else {
-                continue;
-            };
             let tick = |s: &AgentOut| {
                 *s.end[..s.ends as usize]
                     .iter()
                     .find(|x| x.edge as usize == e)
                     .expect("agent is on its edge")
             };
+            let end = |s: &AgentOut, x: &EndOut| EndSample {
+                z: V2::from(s.z_edge),
+                energy_in_j: x.energy_in_j,
+            };
+            let (sa, sb) = match (&samples[spec.a], &samples[spec.b]) {
+                (Some(sa), Some(sb)) => (sa, sb),
+                (sa, sb) => {
+                    // One end only (not started yet, or silent): no edge sample, but its
+                    // energy into the channel is on the ledger all the same.
+                    let one = |s: &Option<AgentOut>| s.as_ref().map(|s| end(s, &tick(s)));
+                    self.stats
+                        .edge_one_end(e, k, one(sa).as_ref(), one(sb).as_ref());
+                    continue;
+                }
+            };
             let (ta, tb) = (tick(sa), tick(sb));
-            if rpbc {
-                self.ledgers[e].record(ts, ta.power_w + tb.power_w);
-            }
-            let err_vec =
-                V2::from(sa.z_edge) - V2::from(sb.z_edge) + V2::new(spec.z_star[0], spec.z_star[1]);
-            if !rpbc {
-                hd += EdgePotential::value(&self.couplings[e], &err_vec);
-            }
-            let err = err_vec.norm();
-            let st = &mut self.edges[e];
-            st.error = err;
-            if err >= 0.01 {
-                st.last_above_cm = Some(t);
-            }
-            if err >= 0.001 {
-                st.last_above_mm = Some(t);
-            }
+            let (ledger_j, err) = self.stats.edge(e, k, t, &end(sa, &ta), &end(sb, &tb));
             if let Some(m) = self.mcap.as_mut() {
                 m.edge(
                     e,
@@ -169,7 +241,7 @@ impl Aggregate {
                         wave_b: &tb.wave,
                         power_a_w: ta.power_w,
                         power_b_w: tb.power_w,
-                        ledger_j: self.ledgers[e].energy_j(),
+                        ledger_j,
                         error_m: err,
                     },
                 );
@@ -178,9 +250,18 @@ impl Aggregate {
         let complete = samples.iter().all(Option::is_some);
         for (i, s) in samples.iter().enumerate() {
             let Some(s) = s else { continue };
-            hd += s.leader_potential_j;
-            hd += s.storage_j;
             let (n, m) = (s.n as usize, s.m as usize);
+            self.stats.agent(
+                i,
+                &AgentStep {
+                    z: V2::from(s.z),
+                    tau: &s.tau[..m],
+                    singular: s.singular != 0,
+                    storage_j: s.storage_j,
+                    leader_potential_j: s.leader_potential_j,
+                },
+                original[i].is_none(),
+            );
             if let Some(rec) = self.mcap.as_mut() {
                 rec.agent(
                     i,
@@ -204,12 +285,13 @@ impl Aggregate {
                     rec.write_json(*ch, t, timing_json(s).as_bytes());
                 }
             }
-            let r = &mut self.reports[i];
             if original[i].is_none() {
                 // Held between a slower agent's steps: nothing new to report.
                 self.last[i] = Some(*s);
                 continue;
             }
+            self.note_events(i, s);
+            let r = &mut self.reports[i];
             r.samples += 1;
             r.last_sample_s = Some(t);
             if r.silent_since_s.is_none() && s.end[..s.ends as usize].iter().any(|x| x.silent != 0)
@@ -218,19 +300,13 @@ impl Aggregate {
             }
             r.ends = s.end[..s.ends as usize]
                 .iter()
-                .map(|x| EndReport {
-                    edge: x.edge,
-                    slot: x.slot,
-                    received: x.received,
-                    late: x.late,
-                    rejected: x.rejected,
-                    energy_used_j: x.energy_used_j,
-                })
+                .map(|x| EndReport::new(x.edge, x.slot, &x.counters()))
                 .collect();
             r.ends_silent_at_end = s.end[..s.ends as usize]
                 .iter()
                 .filter(|x| x.silent != 0)
                 .count() as u32;
+            r.stalls = s.timing.stalls;
             r.cycles = s.timing.cycles;
             r.deadline_misses = s.timing.deadline_misses;
             r.skipped = s.timing.skipped;
@@ -241,80 +317,87 @@ impl Aggregate {
             }
             self.last[i] = Some(*s);
         }
-        if !rpbc && complete {
-            if let Some(prev) = self.hd_prev {
-                self.hd_max_increase = self.hd_max_increase.max(hd - prev);
-            }
-            self.hd_prev = Some(hd);
-        }
-        let _ = self.steps;
+        self.stats.end_step(complete);
     }
 
+    /// Events in agent `i`'s new sample `s`: a stall (its loop woke far too late: the process
+    /// was stopped or starved), an end going silent or hearing packets again.
+    fn note_events(&mut self, i: usize, s: &AgentOut) {
+        let name = format!("agent {}", self.sc.agents[i].name);
+        let before = self.last[i];
+        let ts = self.sc.period_s;
+        let mut new = Vec::new();
+        if s.timing.stalls > before.map_or(0, |b| b.timing.stalls) {
+            new.push((
+                s.timing.last_stall_k as f64 * ts,
+                format!(
+                    "stalled: its loop woke {:.1} ms late at step {} (stopped or starved); {} stall(s) so far",
+                    s.timing.last_stall_ns as f64 * 1e-6,
+                    s.timing.last_stall_k,
+                    s.timing.stalls
+                ),
+            ));
+        }
+        for x in &s.end[..s.ends as usize] {
+            let was = before
+                .and_then(|b| {
+                    b.end[..b.ends as usize]
+                        .iter()
+                        .find(|y| y.edge == x.edge)
+                        .copied()
+                })
+                .map_or(0, |y| y.silent);
+            if was != x.silent {
+                let e = &self.sc.edges[x.edge as usize];
+                let peer = &self.sc.agents[if x.slot == 0 { e.b } else { e.a }].name;
+                let what = if x.silent != 0 {
+                    format!(
+                        "no packets from {peer} for {} ms",
+                        super::agent::SILENCE_NS / 1_000_000
+                    )
+                } else {
+                    format!("packets from {peer} again")
+                };
+                new.push((s.t_s, what));
+            }
+        }
+        for (t_s, what) in new {
+            if let (Some(m), Some(ch)) = (self.mcap.as_mut(), self.events_channel) {
+                let json = serde_json::json!({ "t": t_s, "process": name, "what": what });
+                m.write_json(ch, t_s, json.to_string().as_bytes());
+            }
+            self.events.push(super::launch::ProcessEvent {
+                t_s,
+                process: name.clone(),
+                what,
+            });
+        }
+    }
+
+    /// The summary after `steps_done` steps (the launcher adds the link ledger: it needs the
+    /// emulator's counters).
     fn summary(&self, steps_done: u64) -> Summary {
         let sc = &self.sc;
-        let ts = sc.period_s;
-        let steps = steps_done;
         let built = build::agents(sc);
-        let channel_min = self
-            .ledgers
-            .iter()
-            .map(|l| l.min_energy_j())
-            .fold(f64::INFINITY, f64::min);
-        let rpbc = sc.method == Method::RPbc;
-        Summary {
-            scenario: sc.name.clone(),
-            duration_s: steps as f64 * ts,
-            agents: built
-                .iter()
-                .enumerate()
-                .map(|(i, a)| {
-                    let s = self.last[i].unwrap_or_default();
-                    let (n, m) = a.dims();
-                    AgentSummary {
-                        name: sc.agents[i].name.clone(),
-                        model: a.kind().to_string(),
-                        method: a.method().to_string(),
-                        z_final: s.z,
-                        q_final: s.q[..n].to_vec(),
-                        path_length_m: s.path_length_m,
-                        max_abs_tau: s.max_abs_tau[..m].to_vec(),
-                        singular_steps: s.singular_steps,
-                    }
-                })
-                .collect(),
-            edges: sc
-                .edges
-                .iter()
-                .zip(&self.edges)
-                .zip(&self.ledgers)
-                .map(|((e, st), ledger)| {
-                    let below = |last: Option<f64>| match last {
-                        None => Some(0.0),
-                        Some(t) if t + 0.5 * ts < steps as f64 * ts => Some(t + ts),
-                        Some(_) => None,
-                    };
-                    EdgeSummary {
-                        a: sc.agents[e.a].name.clone(),
-                        b: sc.agents[e.b].name.clone(),
-                        error_final_m: st.error,
-                        t_below_1cm_s: below(st.last_above_cm),
-                        t_below_1mm_s: below(st.last_above_mm),
-                        channel_min_j: rpbc.then(|| ledger.min_energy_j()),
-                    }
-                })
-                .collect(),
-            energy: EnergySummary {
-                hd_max_increase_per_step_j: (!rpbc && self.hd_max_increase.is_finite())
-                    .then_some(self.hd_max_increase),
-                channel_min_j: (rpbc && channel_min.is_finite()).then_some(channel_min),
+        let last: Vec<AgentOut> = self.last.iter().map(|s| s.unwrap_or_default()).collect();
+        self.stats.summary(
+            steps_done,
+            |i| AgentEnd {
+                model: built[i].kind(),
+                method: built[i].method(),
+                z: last[i].z,
+                q: &last[i].q[..built[i].dims().0],
             },
-            wall_time_s: 0.0,
-            method: sc.method.as_str().to_string(),
-            period_s: ts,
-            steps,
-            integrator: format!("rk4 x{} per period (zero-order hold)", sc.substeps),
-            links: Vec::<LinkSummary>::new(),
-        }
+            |agent, e| {
+                let s = &last[agent];
+                s.end[..s.ends as usize]
+                    .iter()
+                    .find(|x| x.edge as usize == e)
+                    .map(EndOut::counters)
+            },
+            Vec::<LinkSummary>::new(),
+            0.0,
+        )
     }
 }
 
@@ -367,11 +450,23 @@ impl Rounds {
 pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> anyhow::Result<()> {
     let sc = ctl.scenario.clone();
     let node_t = TransportNode::named(RECORDER).create()?;
-    let outs: Vec<Receiver<AgentOut>> = sc
+    // Across hosts: this host's agents over iceoryx2, the others' samples over Zenoh.
+    let mut across = match ctl.host {
+        Some(h) => Some(super::samples_across::SampleExchange::open(
+            &sc, h, &ctl.run,
+        )?),
+        None => None,
+    };
+    let outs: Vec<Option<Receiver<AgentOut>>> = sc
         .agents
         .iter()
-        .map(|a| ctl.services.out_receiver(&node_t, &a.name))
+        .enumerate()
+        .map(|(i, a)| match ctl.is_here(i) {
+            true => ctl.services.out_receiver(&node_t, &a.name).map(Some),
+            false => Ok(None),
+        })
         .collect::<Result<_, _>>()?;
+    let names: Vec<String> = sc.agents.iter().map(|a| a.name.clone()).collect();
     let mut recorder = match &mcap {
         Some(p) => {
             Some(McapRecorder::create(p).with_context(|| format!("creating {}", p.display()))?)
@@ -379,10 +474,12 @@ pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> anyhow::Resu
         None => None,
     };
     let mut timing = Vec::new();
+    let mut events_channel = None;
     if let Some(r) = recorder.as_mut() {
         r.start(&coop_engine::meta(&sc))
             .map_err(|e| anyhow::anyhow!(e))?;
         if ctl.mode == Mode::RealTime {
+            events_channel = Some(r.add_json_channel("/events", "coop.RunEvent", EVENT_SCHEMA)?);
             for a in &sc.agents {
                 timing.push(r.add_json_channel(
                     &format!("/timing/{}", a.name),
@@ -392,27 +489,8 @@ pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> anyhow::Resu
             }
         }
     }
-    let couplings = sc
-        .edges
-        .iter()
-        .map(node::coupling)
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|m| anyhow::anyhow!(m))?;
     let mut agg = Aggregate {
-        steps: ctl.steps,
-        couplings,
-        ledgers: sc.edges.iter().map(|_| ChannelLedger::new()).collect(),
-        edges: sc
-            .edges
-            .iter()
-            .map(|_| EdgeStats {
-                last_above_cm: None,
-                last_above_mm: None,
-                error: f64::NAN,
-            })
-            .collect(),
-        hd_prev: None,
-        hd_max_increase: f64::NEG_INFINITY,
+        stats: RunStats::new(&sc)?,
         last: vec![None; sc.agents.len()],
         reports: sc
             .agents
@@ -424,6 +502,8 @@ pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> anyhow::Resu
             .collect(),
         mcap: recorder,
         timing,
+        events: Vec::new(),
+        events_channel,
         sc: sc.clone(),
     };
     let port = ctl.port(&node_t, RECORDER, sc.agents.len() as u32 + 1)?;
@@ -432,10 +512,20 @@ pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> anyhow::Resu
         queues: vec![VecDeque::new(); sc.agents.len()],
         patience: ((0.2 / sc.period_s).ceil() as u64).max(2),
     };
-    let drain = |rounds: &mut Rounds| -> anyhow::Result<()> {
+    let mut drain = |rounds: &mut Rounds, step: Option<u64>| -> anyhow::Result<()> {
         for (i, r) in outs.iter().enumerate() {
+            let Some(r) = r else { continue };
             while let Some(s) = r.try_receive()? {
+                if let Some(x) = across.as_mut() {
+                    x.publish(i, &s)?;
+                }
                 rounds.queues[i].push_back(s);
+            }
+        }
+        if let Some(x) = across.as_mut() {
+            match step {
+                Some(k) => x.wait_for_step(k, &mut rounds.queues, REMOTE_STEP_WAIT, &names)?,
+                None => x.drain_into(&mut rounds.queues)?,
             }
         }
         Ok(())
@@ -451,13 +541,17 @@ pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> anyhow::Resu
         };
         match tick {
             Some((Phase::Record, k)) => {
-                drain(&mut rounds)?;
+                drain(&mut rounds, Some(k))?;
                 rounds.emit(&mut agg, true);
                 max_k = k;
                 port.ack(Phase::Record, k)?;
             }
             Some((Phase::Finish, _)) | Some((Phase::Stop, _)) => {
-                drain(&mut rounds)?;
+                drain(&mut rounds, None)?;
+                // Across hosts the other hosts' final samples may still be on their way.
+                if let Some(x) = across.as_mut() {
+                    x.wait_for_last(&mut rounds.queues, REMOTE_STEP_WAIT)?;
+                }
                 for q in &rounds.queues {
                     if let Some(s) = q.back() {
                         max_k = max_k.max(s.k);
@@ -468,12 +562,16 @@ pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> anyhow::Resu
                     max_k = max_k.max(s.k);
                 }
                 let summary = agg.summary(max_k);
-                if let Some(mut m) = agg.mcap.take() {
-                    m.finish().map_err(|e| anyhow::anyhow!(e))?;
-                }
+                // A recording that failed does not stop the summary: both are reported.
+                let recording_error = match agg.mcap.take() {
+                    Some(mut m) => m.finish().err().map(|e| e.to_string()),
+                    None => None,
+                };
                 let rep = RecorderReport {
                     summary,
                     agents: agg.reports.clone(),
+                    recording_error,
+                    events: agg.events.clone(),
                 };
                 std::fs::write(&report, serde_json::to_vec_pretty(&rep)?)
                     .with_context(|| format!("writing {}", report.display()))?;
@@ -487,7 +585,7 @@ pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> anyhow::Resu
             }
             Some(_) => {}
             None => {
-                drain(&mut rounds)?;
+                drain(&mut rounds, None)?;
                 rounds.emit(&mut agg, false);
             }
         }

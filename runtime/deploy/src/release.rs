@@ -64,6 +64,11 @@ fn seconds_to_ns(s: f64) -> u64 {
 }
 
 impl ReleaseSchedule {
+    /// The run's time (s since the shared start) at `CLOCK_MONOTONIC` reading `now_ns`.
+    pub fn run_time_s(&self, now_ns: u64) -> f64 {
+        now_ns.saturating_sub(self.start_ns) as f64 * 1e-9
+    }
+
     /// Release at the due time itself.
     pub fn exact(start_ns: u64) -> Self {
         Self {

@@ -46,7 +46,8 @@ impl Finish<2, PointMass<2>> for OnElisa3 {
     }
 }
 
-/// Agent `index` of `scenario` on its robot. Nothing moves yet: a robot is opened (connected,
+/// Agent `index` of `scenario` on its robot, refusing any input beyond its bound
+/// ([`build::bounded`]) before it is sent. Nothing moves yet: a robot is opened (connected,
 /// reading state) by the agent's `configure` and powered by `start`.
 pub fn agent(scenario: &Scenario, index: usize) -> anyhow::Result<Box<dyn Agent>> {
     let spec = scenario.agents.get(index).ok_or_else(|| {
@@ -59,7 +60,8 @@ pub fn agent(scenario: &Scenario, index: usize) -> anyhow::Result<Box<dyn Agent>
         (BackendSpec::Sim, _) => Ok(build::agent(spec, scenario)),
         (BackendSpec::PandaFci { robot, protocol }, ModelSpec::Panda { base, gaz }) => {
             let fci = PandaFci::new(*robot, *protocol, ConnectOptions::default());
-            Ok(build::panda(spec, *base, *gaz, scenario, OnPanda(fci)))
+            let agent = build::panda(spec, *base, *gaz, scenario, OnPanda(fci));
+            Ok(build::bounded(agent, spec))
         }
         (
             BackendSpec::Elisa3 {
@@ -94,12 +96,13 @@ pub fn agent(scenario: &Scenario, index: usize) -> anyhow::Result<Box<dyn Agent>
             };
             let backend = Elisa3Backend::new(&station, config)
                 .with_context(|| format!("Elisa-3 {address} on the base station"))?;
-            Ok(build::fully_actuated(
+            let agent = build::fully_actuated(
                 PointMass::<2> { mass: *mass },
                 spec,
                 scenario,
                 OnElisa3(backend),
-            ))
+            );
+            Ok(build::bounded(agent, spec))
         }
         (b, m) => Err(anyhow!(
             "agent {}: backend {} cannot drive a {} (the scenario check should have refused this)",

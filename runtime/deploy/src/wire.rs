@@ -16,8 +16,9 @@ use coop_transport::{
     Receiver, RunId, Sender, ServiceNames, TransportError, TransportNode, ZeroCopySend,
 };
 
-/// Most edge ends one agent process carries in its output sample.
-pub const MAX_ENDS: usize = 8;
+/// Most edge ends one agent process carries in its output sample (the scenario's rule, which
+/// `coop check` applies).
+pub use coop_scenario::runnable::MAX_ENDS;
 
 /// A wave packet on the shared-memory links, with the monotonic times it passed each hop (ns),
 /// for the agent → emulator → agent latency.
@@ -37,6 +38,9 @@ pub struct WireWave {
     /// The agent step meant to read it (real time), [`NO_STEP`] when none is (lock-step, or
     /// an emulator that releases at the exact due time).
     pub due_k: u64,
+    /// The emulator's count of packets it published on this link before this one: a reader
+    /// that sees it jump knows its queue overflowed (it was stopped) and counts the loss.
+    pub release_seq: u64,
 }
 
 /// [`WireWave::due_k`] of a packet no particular agent step is meant to read.
@@ -52,7 +56,50 @@ impl WireWave {
             netem_out_ns: 0,
             due_ns: 0,
             due_k: NO_STEP,
+            release_seq: 0,
         }
+    }
+}
+
+impl coop_transport::FramePayload for WireWave {
+    const LEN: usize = coop_network::packet::PACKET_SIZE + 6 * 8;
+
+    fn encode(&self, out: &mut [u8]) {
+        let p = coop_network::packet::PACKET_SIZE;
+        out[..p].copy_from_slice(&self.packet.encode());
+        for (i, v) in [
+            self.sent_ns,
+            self.netem_in_ns,
+            self.netem_out_ns,
+            self.due_ns,
+            self.due_k,
+            self.release_seq,
+        ]
+        .iter()
+        .enumerate()
+        {
+            out[p + 8 * i..p + 8 * i + 8].copy_from_slice(&v.to_le_bytes());
+        }
+    }
+
+    fn decode(bytes: &[u8]) -> Option<Self> {
+        let p = coop_network::packet::PACKET_SIZE;
+        if bytes.len() != Self::LEN {
+            return None;
+        }
+        let packet = WavePacket::decode(&bytes[..p]).ok()?;
+        let at = |i: usize| {
+            u64::from_le_bytes(bytes[p + 8 * i..p + 8 * i + 8].try_into().expect("8 bytes"))
+        };
+        Some(Self {
+            packet,
+            sent_ns: at(0),
+            netem_in_ns: at(1),
+            netem_out_ns: at(2),
+            due_ns: at(3),
+            due_k: at(4),
+            release_seq: at(5),
+        })
     }
 }
 
@@ -119,8 +166,9 @@ pub struct Ack {
     pub k: u64,
 }
 
-/// One edge end's tick in an agent's output sample.
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+/// One edge end's tick in an agent's output sample, with its counters so far (the fields of
+/// `coop_network::EndCounters`, for the run's link ledger).
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 pub struct EndOut {
     pub edge: u32,
@@ -129,20 +177,88 @@ pub struct EndOut {
     pub wave: [f64; 2],
     /// Power into the channel at this port (W).
     pub power_w: f64,
-    /// Packets received on this end so far.
+    /// Energy into the channel this step at the agent's own period (J).
+    pub energy_in_j: f64,
+    /// Packets received on this end so far: used, late (stale, duplicate, superseded),
+    /// rejected, and buffered now.
     pub received: u64,
-    /// Valid packets not used (stale, duplicate, superseded) and packets refused, so far.
+    pub used: u64,
     pub late: u64,
     pub rejected: u64,
-    /// Energy drawn from the channel at this end so far (J).
+    pub waiting: u64,
+    /// Packets sent on the outgoing link so far.
+    pub sent: u64,
+    /// Energy drawn from the channel (packet level), released at the port, sent in packets
+    /// and emitted at the port, so far (J).
     pub energy_used_j: f64,
+    pub energy_released_j: f64,
+    pub energy_sent_j: f64,
+    pub energy_emitted_j: f64,
+    /// Scaled coupling: loop samples with several solutions, and the profile piece taken.
+    pub loop_multiple: u64,
+    pub loop_taken: [u64; 3],
+    /// Packets the emulator released towards this end that never reached it (the receive queue
+    /// overflowed while this process was stopped), so far: lost, in the ledger.
+    pub rx_dropped: u64,
     /// 1 when no packet arrived for longer than the silence timeout (peer or emulator dead).
     pub silent: u32,
     pub _pad: u32,
 }
 
+impl EndOut {
+    /// The end's tick and counters.
+    pub fn new(
+        edge: u32,
+        slot: u32,
+        tick: &coop_engine::node::EndTick,
+        c: &coop_network::EndCounters,
+    ) -> Self {
+        Self {
+            edge,
+            slot,
+            wave: tick.wave,
+            power_w: tick.power_w,
+            energy_in_j: tick.energy_in_j,
+            received: c.packets_received,
+            used: c.packets_used,
+            late: c.packets_late,
+            rejected: c.packets_rejected,
+            waiting: c.packets_waiting,
+            sent: c.packets_sent,
+            energy_used_j: c.energy_drawn_j,
+            energy_released_j: c.energy_released_j,
+            energy_sent_j: c.energy_sent_j,
+            energy_emitted_j: c.energy_emitted_j,
+            loop_multiple: c.loop_multiple,
+            loop_taken: c.loop_taken,
+            rx_dropped: c.packets_dropped,
+            silent: 0,
+            _pad: 0,
+        }
+    }
+
+    /// The counters it carries.
+    pub fn counters(&self) -> coop_network::EndCounters {
+        coop_network::EndCounters {
+            packets_received: self.received,
+            packets_used: self.used,
+            packets_late: self.late,
+            packets_rejected: self.rejected,
+            packets_waiting: self.waiting,
+            packets_dropped: self.rx_dropped,
+            energy_drawn_j: self.energy_used_j,
+            energy_released_j: self.energy_released_j,
+            packets_sent: self.sent,
+            energy_sent_j: self.energy_sent_j,
+            energy_emitted_j: self.energy_emitted_j,
+            loop_multiple: self.loop_multiple,
+            loop_taken: self.loop_taken,
+        }
+    }
+}
+
 /// Timing statistics of an agent's loop (ns); cumulative, complete in the final sample.
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 pub struct TimingOut {
     pub cycles: u64,
@@ -159,11 +275,16 @@ pub struct TimingOut {
     /// Final sample only: emulator release → read by this agent (ns), p50, p99, max. Includes
     /// the wait for this agent's next cycle (see `process::release` for when a packet leaves).
     pub hop_rx_q_ns: [u64; 3],
+    /// Cycles that woke at least [`super::agent::STALL_NS`] late: the process was stopped or
+    /// starved. With the step and the lateness of the last one.
+    pub stalls: u64,
+    pub last_stall_k: u64,
+    pub last_stall_ns: u64,
 }
 
 /// One agent at one control step: what the recorder needs to write the same MCAP and summary as
 /// `coop sim` (signals, edge ticks, running statistics).
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 pub struct AgentOut {
     pub k: u64,
@@ -189,10 +310,6 @@ pub struct AgentOut {
     pub leader_potential_j: f64,
     pub outline: [[f64; 2]; MAX_OUTLINE],
     pub end: [EndOut; MAX_ENDS],
-    /// Running statistics of the summary.
-    pub path_length_m: f64,
-    pub max_abs_tau: [f64; MAX_N],
-    pub singular_steps: u64,
     pub timing: TimingOut,
 }
 
@@ -220,9 +337,6 @@ impl Default for AgentOut {
             leader_potential_j: 0.0,
             outline: [[0.0; 2]; MAX_OUTLINE],
             end: [EndOut::default(); MAX_ENDS],
-            path_length_m: 0.0,
-            max_abs_tau: [0.0; MAX_N],
-            singular_steps: 0,
             timing: TimingOut::default(),
         }
     }
@@ -388,5 +502,31 @@ impl Services {
 
 /// Wake-up process name of agent `name`.
 pub fn agent_process(name: &str) -> String {
-    format!("agent-{name}")
+    coop_scenario::runnable::agent_process(name)
+}
+
+impl AgentOut {
+    /// Whether its lengths fit its arrays: a sample from another host is read only then.
+    pub fn is_well_formed(&self) -> bool {
+        self.n as usize <= MAX_N
+            && self.m as usize <= MAX_N
+            && self.outline_len as usize <= MAX_OUTLINE
+            && self.ends as usize <= MAX_ENDS
+    }
+}
+
+/// An agent's samples cross hosts to every host's recorder ([`super::samples_across`]) as
+/// their bytes: the struct is `#[repr(C)]` plain numbers without padding (checked by
+/// `bytemuck::Pod`), any bit pattern is a value, and the lengths are checked on the way in.
+impl coop_transport::FramePayload for AgentOut {
+    const LEN: usize = std::mem::size_of::<AgentOut>();
+
+    fn encode(&self, out: &mut [u8]) {
+        out[..Self::LEN].copy_from_slice(bytemuck::bytes_of(self));
+    }
+
+    fn decode(bytes: &[u8]) -> Option<Self> {
+        let s: AgentOut = bytemuck::try_pod_read_unaligned(bytes).ok()?;
+        s.is_well_formed().then_some(s)
+    }
 }

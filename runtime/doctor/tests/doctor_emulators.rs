@@ -16,8 +16,10 @@ use support::*;
 
 #[test]
 fn the_fci_state_stream_of_the_emulator() {
-    let emulator = spawn(EmulatorConfig::loopback(0), panda_model().unwrap()).unwrap();
     for protocol in [5, 10] {
+        // One emulator per probe: it serves one controlling client at a time, and a probe that
+        // reconnects at once can find the previous connection not yet released.
+        let emulator = spawn(EmulatorConfig::loopback(0), panda_model().unwrap()).unwrap();
         let m = FciProbe::measure(
             &System,
             emulator.local_addr(),
@@ -40,10 +42,10 @@ fn the_fci_state_stream_of_the_emulator() {
         assert!(m.interval_p99_ns >= m.interval_p50_ns && m.interval_max_ns >= m.interval_p99_ns);
         assert!(m.success_avg.is_none());
         assert!(m.connect_ms > 0.0);
+        let report = emulator.stop().unwrap();
+        assert_eq!(report.sessions.len(), 1);
+        assert!(report.sessions.iter().all(|s| s.motions_started == 0));
     }
-    let report = emulator.stop().unwrap();
-    assert_eq!(report.sessions.len(), 2);
-    assert!(report.sessions.iter().all(|s| s.motions_started == 0));
 }
 
 #[test]

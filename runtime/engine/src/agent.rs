@@ -52,8 +52,51 @@ pub enum AgentFault {
         tau: Vec<f64>,
         q: Vec<f64>,
     },
+    /// The law asked for more than the agent's bound on an input (the scenario's
+    /// `torque_limit`, the robot's documented limit, or the stated ceiling of a simulated model:
+    /// [`coop_scenario::AgentSpec::torque_bound`]). Nothing of the step was sent or published.
+    #[error(
+        "input {input} commands {value:e} at t = {t_s:.4} s, beyond its bound {bound} ({from}); the agent stops before sending it (tau = {tau:?}, state q = {q:?})"
+    )]
+    TorqueLimit {
+        t_s: f64,
+        /// Index j of the input, |tau_j| > bound.
+        input: usize,
+        /// The commanded tau_j (net of what the robot adds itself, gravity on a Panda).
+        value: f64,
+        bound: f64,
+        /// Where the bound comes from (`torque_limit`, a documented limit, the default bound).
+        from: &'static str,
+        tau: Vec<f64>,
+        q: Vec<f64>,
+    },
     #[error("robot backend: {0}")]
     Backend(#[from] BackendError),
+}
+
+impl AgentFault {
+    /// The time of the step that faulted (s), when the fault is the law's.
+    pub fn t_s(&self) -> Option<f64> {
+        match self {
+            AgentFault::NonFiniteInput { t_s, .. } | AgentFault::TorqueLimit { t_s, .. } => {
+                Some(*t_s)
+            }
+            AgentFault::Backend(_) => None,
+        }
+    }
+}
+
+/// The bound on each input an agent may command, checked before anything is sent: `|tau_j -
+/// g_j(q)| <= bound[j]` where `g` is the potential force when the robot adds it itself (the
+/// Panda's FCI `tau_J_d` excludes gravity; its documented limits are on what is sent), else
+/// `|tau_j| <= bound[j]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TorqueBound {
+    pub bound: Vec<f64>,
+    /// The bound is on the command net of the potential force (the Panda).
+    pub net_of_potential: bool,
+    /// Where it comes from, for the error (`torque_limit`, `the Panda's documented limit`...).
+    pub source: &'static str,
 }
 
 /// An agent as the loop sees it: a control law on a robot (simulated or real).
@@ -80,6 +123,9 @@ pub trait Agent {
     fn advance(&mut self, dt_s: f64);
     /// The current step's signals (after `command`).
     fn signals(&self) -> &Signals;
+    /// From now on, `command` refuses an input beyond `bound` ([`AgentFault::TorqueLimit`])
+    /// before it reaches the robot.
+    fn set_torque_bound(&mut self, bound: TorqueBound);
 }
 
 /// A cooperative law on a robot backend: the law runs on `model`, the robot is `backend`.
@@ -98,6 +144,8 @@ where
     q: Vector<N>,
     prepared: Option<La::Prepared>,
     signals: Signals,
+    /// |tau_j| bound (net of the potential force when `net_of_potential`), checked in `command`.
+    bound: Option<(Vector<M>, bool, &'static str)>,
 }
 
 /// The simulated agent: a law on the simulated plant of the same model.
@@ -159,6 +207,7 @@ where
                 m: M,
                 ..Signals::default()
             },
+            bound: None,
         }
     }
 
@@ -246,6 +295,29 @@ where
         let adds = self
             .robot_adds
             .map_or_else(Vector::<M>::zeros, |f| f(&self.model, &self.q));
+        if let Some((bound, net_of_potential, source)) = &self.bound {
+            // The bound is on what the robot is sent: net of gravity on the Panda, whether the
+            // robot (FCI) or the simulated plant adds it.
+            let net = match (*net_of_potential, self.robot_adds.is_some()) {
+                (false, _) => step.tau,
+                (true, true) => step.tau - adds,
+                (true, false) => {
+                    let dv = self.model.potential_gradient(&self.q);
+                    step.tau - Vector::<M>::from_fn(|i, _| if i < N { dv[i] } else { 0.0 })
+                }
+            };
+            if let Some(j) = (0..M).find(|&j| net[j].abs() > bound[j]) {
+                return Err(AgentFault::TorqueLimit {
+                    t_s,
+                    input: j,
+                    value: net[j],
+                    bound: bound[j],
+                    from: source,
+                    tau: net.iter().copied().collect(),
+                    q: self.q.iter().copied().collect(),
+                });
+            }
+        }
         self.backend.write(&JointCommand {
             tau: step.tau - adds,
         })?;
@@ -263,5 +335,9 @@ where
     }
     fn signals(&self) -> &Signals {
         &self.signals
+    }
+    fn set_torque_bound(&mut self, b: TorqueBound) {
+        let v = Vector::<M>::from_fn(|i, _| b.bound.get(i).copied().unwrap_or(f64::INFINITY));
+        self.bound = Some((v, b.net_of_potential, b.source));
     }
 }

@@ -1,7 +1,7 @@
 //! Builds the agents of a checked scenario: each model's control law, finished on the simulated
 //! plant (here) or on a robot (`super::robot`).
 
-use super::agent::{Agent, SimAgent};
+use super::agent::{Agent, SimAgent, TorqueBound};
 use coop_agents::laws::r_pbc::NullSpace;
 use coop_agents::laws::CooperativeLaw;
 use coop_agents::laws::{
@@ -23,6 +23,22 @@ pub fn agents(scenario: &Scenario) -> Vec<Box<dyn Agent>> {
 
 /// One agent of `scenario` on the simulated plant.
 pub fn agent(spec: &AgentSpec, scenario: &Scenario) -> Box<dyn Agent> {
+    bounded(simulated(spec, scenario), spec)
+}
+
+/// `agent` refusing any input beyond the agent's bound ([`AgentSpec::torque_bound`]), checked
+/// before anything is sent or published. Every agent `coop sim` and `coop run` build is.
+pub fn bounded(mut agent: Box<dyn Agent>, spec: &AgentSpec) -> Box<dyn Agent> {
+    let (bound, source) = spec.torque_bound();
+    agent.set_torque_bound(TorqueBound {
+        bound,
+        net_of_potential: spec.bound_net_of_gravity(),
+        source,
+    });
+    agent
+}
+
+fn simulated(spec: &AgentSpec, scenario: &Scenario) -> Box<dyn Agent> {
     let clock = (scenario.period_s * spec.every as f64, scenario.substeps);
     match &spec.model {
         ModelSpec::PlanarArm {

@@ -10,7 +10,7 @@
 use super::agent::{Agent, AgentFault, V2};
 use coop_agents::potentials::{Quadratic, Scaled, ScaledProfile};
 use coop_network::{
-    Coupling, IdaEdgeSide, ReceiveStats, RpbcEdgeSide, Scattering, Side, WavePacket,
+    Coupling, EndCounters, IdaEdgeSide, ReceiveStats, RpbcEdgeSide, Scattering, Side, WavePacket,
 };
 use coop_scenario::{EdgeSpec, Method, PotentialSpec, Scenario};
 
@@ -41,6 +41,9 @@ pub struct EndTick {
     pub wave: [f64; 2],
     /// Power into the channel at this port (W); zero for IDA-PBC.
     pub power_w: f64,
+    /// Energy into the channel this step at this end's own period, `Ts P_in` (J); zero for
+    /// IDA-PBC. A slower end adds it at its own steps only ([`crate::stats::RunStats::edge`]).
+    pub energy_in_j: f64,
 }
 
 /// Why an edge end could not be built.
@@ -142,6 +145,14 @@ impl End {
         }
     }
 
+    /// Everything this end counts, for the link ledger.
+    pub fn counters(&self) -> EndCounters {
+        match &self.side {
+            EndSide::Rpbc(s) => s.counters(),
+            EndSide::Ida(s) => s.counters(),
+        }
+    }
+
     /// One step with this agent's output `y`; returns the tick and the packet to send.
     pub fn step(&mut self, k: u64, t_s: f64, y: &V2) -> (EndTick, Option<WavePacket>) {
         match &mut self.side {
@@ -152,6 +163,7 @@ impl End {
                         coop: step.tau,
                         wave: [step.s_out[0], step.s_out[1]],
                         power_w: step.power_in_w,
+                        energy_in_j: step.energy_in_j,
                     },
                     step.packet,
                 )
@@ -164,6 +176,7 @@ impl End {
                         coop: -step.force,
                         wave: [0.0; 2],
                         power_w: 0.0,
+                        energy_in_j: 0.0,
                     },
                     Some(step.packet),
                 )

@@ -6,13 +6,14 @@
 //! The same file gives bit-identical results on every run: no clocks, no threads, no hash maps,
 //! and every random draw comes from the scenario's seed.
 
-use crate::agent::{self, V2};
+use crate::agent;
 use crate::build;
 use crate::node::{self, EndTick, Node};
 use crate::observe::{AgentMeta, AgentSample, EdgeMeta, EdgeSample, RunMeta, RunObserver};
-use crate::summary::{self, AgentSummary, EdgeSummary, EnergySummary, LinkSummary, Summary};
-use coop_network::{ChannelLedger, Link};
-use coop_scenario::{Method, Scenario};
+use crate::stats::{AgentEnd, AgentStep, EndSample, RunStats};
+use crate::summary::{self, RunStop, Summary};
+use coop_network::Link;
+use coop_scenario::Scenario;
 use std::time::Instant;
 
 /// Options of one run.
@@ -27,10 +28,16 @@ pub struct SimOptions {
 pub enum SimError {
     #[error(transparent)]
     Edge(#[from] node::EdgeBuildError),
-    #[error("agent {agent}: {fault}")]
+    /// An agent faulted (e.g. an input beyond its bound) and the run stopped there; `summary`
+    /// is of the steps run, with [`Summary::stopped`] saying where and why (none when it
+    /// faulted before the first step).
+    #[error("agent {agent} stopped the run at step {step} (t = {t_s:.4} s): {fault}")]
     Agent {
         agent: String,
-        fault: agent::AgentFault,
+        step: u64,
+        t_s: f64,
+        fault: Box<agent::AgentFault>,
+        summary: Option<Box<Summary>>,
     },
     #[error("link {from} -> {to}: {message}")]
     Link {
@@ -40,21 +47,6 @@ pub enum SimError {
     },
     #[error("observer: {0}")]
     Observer(crate::observe::ObserverError),
-}
-
-/// Per-agent running statistics.
-struct AgentStats {
-    path: f64,
-    last_z: V2,
-    max_tau: Vec<f64>,
-    singular: u64,
-}
-
-/// Per-edge running statistics: the last time the error was at or above each threshold.
-struct EdgeStats {
-    last_above_cm: Option<f64>,
-    last_above_mm: Option<f64>,
-    error: f64,
 }
 
 /// The run's metadata for observers.
@@ -92,14 +84,21 @@ pub fn meta(scenario: &Scenario) -> RunMeta {
 /// The directed links of `scenario`: `links[e] = [a -> b, b -> a]`. The canonical "no delay" is
 /// one control period. The network emulator process builds its links here too, so both move
 /// packets through the same models with the same seeds.
+///
+/// A packet's energy is charged with the edge's network period, the slower end's period
+/// (docs/algorithms.md 2.3): with a rate transition one packet carries a block of `n` control
+/// steps of the faster end, and each packet of the slower end stands for its own period.
 pub fn links(scenario: &Scenario) -> Result<Vec<[Link; 2]>, SimError> {
     let ts = scenario.period_s;
     let mut links = Vec::with_capacity(scenario.edges.len());
     for (e, pair) in scenario.network.links.iter().enumerate() {
         let ends = [scenario.edges[e].a, scenario.edges[e].b];
+        let every = ends.map(|i| scenario.agents[i].every.max(1));
+        let packet_period_s = ts * every[0].max(every[1]) as f64;
         let build = |dir: usize| {
             pair[dir]
                 .build(ts, &scenario.base_dir)
+                .map(|link| link.with_packet_period(packet_period_s))
                 .map_err(|err| SimError::Link {
                     from: scenario.agents[ends[dir]].name.clone(),
                     to: scenario.agents[ends[1 - dir]].name.clone(),
@@ -128,59 +127,33 @@ pub fn run(
         .collect::<Result<_, _>>()?;
     // links[e] = [a -> b, b -> a]; the canonical "no delay" is one control period.
     let mut links = links(scenario)?;
-    let couplings: Vec<_> = scenario
-        .edges
-        .iter()
-        .map(node::coupling)
-        .collect::<Result<_, _>>()
-        .map_err(|message| node::EdgeBuildError {
-            a: String::new(),
-            b: String::new(),
-            message,
-        })?;
-    let mut ledgers: Vec<ChannelLedger> = scenario
-        .edges
-        .iter()
-        .map(|_| ChannelLedger::new())
-        .collect();
+    let mut stats = RunStats::new(scenario)?;
     let meta = meta(scenario);
     for o in observers.iter_mut() {
         o.start(&meta).map_err(SimError::Observer)?;
     }
-    // Names are cloned only when a fault happens (the loop allocates nothing).
-    let fault = |i: usize| {
-        move |fault| SimError::Agent {
-            agent: scenario.agents[i].name.clone(),
-            fault,
-        }
-    };
-    let mut agent_stats: Vec<AgentStats> = Vec::with_capacity(nodes.len());
     for (i, n) in nodes.iter_mut().enumerate() {
-        n.measure(0).map_err(fault(i))?;
-        agent_stats.push(AgentStats {
-            path: 0.0,
-            last_z: n.agent.z(),
-            max_tau: vec![0.0; n.agent.dims().1],
-            singular: 0,
-        });
+        n.measure(0).map_err(|fault| SimError::Agent {
+            agent: scenario.agents[i].name.clone(),
+            step: 0,
+            t_s: 0.0,
+            fault: Box::new(fault),
+            summary: None,
+        })?;
     }
-    let mut edge_stats: Vec<EdgeStats> = scenario
-        .edges
-        .iter()
-        .map(|_| EdgeStats {
-            last_above_cm: None,
-            last_above_mm: None,
-            error: f64::NAN,
-        })
-        .collect();
     let mut ticks: Vec<[EndTick; 2]> = vec![[EndTick::default(); 2]; scenario.edges.len()];
-    let mut hd_prev: Option<f64> = None;
-    let mut hd_max_increase = f64::NEG_INFINITY;
+    // The agent that stopped the run, at which step, and its fault: the loop ends there and the
+    // summary of the steps run is still made (names are cloned only then: the loop allocates
+    // nothing).
+    let mut stop: Option<(usize, u64, agent::AgentFault)> = None;
 
-    for k in 0..=steps {
+    'steps: for k in 0..=steps {
         let t = k as f64 * ts;
         for (i, n) in nodes.iter_mut().enumerate() {
-            n.measure(k).map_err(fault(i))?;
+            if let Err(fault) = n.measure(k) {
+                stop = Some((i, k, fault));
+                break 'steps;
+            }
         }
         for (e, spec) in scenario.edges.iter().enumerate() {
             let ends = [spec.a, spec.b];
@@ -198,34 +171,21 @@ pub fn run(
                 }
             });
         }
-        let mut hd = 0.0;
+        stats.begin_step();
         for (e, spec) in scenario.edges.iter().enumerate() {
             let [ta, tb] = ticks[e];
-            if scenario.method == Method::RPbc {
-                ledgers[e].record(ts, ta.power_w + tb.power_w);
-            }
-            // Consensus error on the true coordinates, eq. 5; for IDA-PBC also the edge potential.
-            let err_vec = nodes[spec.a].agent.z() - nodes[spec.b].agent.z()
-                + V2::new(spec.z_star[0], spec.z_star[1]);
-            if scenario.method == Method::IdaPbc {
-                hd += coop_agents::potentials::EdgePotential::value(&couplings[e], &err_vec);
-            }
-            let err = err_vec.norm();
-            let st = &mut edge_stats[e];
-            st.error = err;
-            if err >= 0.01 {
-                st.last_above_cm = Some(t);
-            }
-            if err >= 0.001 {
-                st.last_above_mm = Some(t);
-            }
+            let end = |agent: usize, tick: &EndTick| EndSample {
+                z: nodes[agent].agent.z(),
+                energy_in_j: tick.energy_in_j,
+            };
+            let (ledger_j, err) = stats.edge(e, k, t, &end(spec.a, &ta), &end(spec.b, &tb));
             let sample = EdgeSample {
                 t_s: t,
                 wave_a: &ta.wave,
                 wave_b: &tb.wave,
                 power_a_w: ta.power_w,
                 power_b_w: tb.power_w,
-                ledger_j: ledgers[e].energy_j(),
+                ledger_j,
                 error_m: err,
             };
             for o in observers.iter_mut() {
@@ -233,21 +193,22 @@ pub fn run(
             }
         }
         for (i, n) in nodes.iter_mut().enumerate() {
-            n.command(k, t).map_err(|fault| SimError::Agent {
-                agent: scenario.agents[i].name.clone(),
-                fault,
-            })?;
-            hd += n.leader_potential_j;
-            let s = n.agent.signals();
-            hd += s.storage_j;
-            let st = &mut agent_stats[i];
-            let z = n.agent.z();
-            st.path += (z - st.last_z).norm();
-            st.last_z = z;
-            for (m, tau) in st.max_tau.iter_mut().enumerate() {
-                *tau = tau.max(s.tau[m].abs());
+            if let Err(fault) = n.command(k, t) {
+                stop = Some((i, k, fault));
+                break 'steps;
             }
-            st.singular += u64::from(s.singular);
+            let s = n.agent.signals();
+            stats.agent(
+                i,
+                &AgentStep {
+                    z: n.agent.z(),
+                    tau: &s.tau[..s.m],
+                    singular: s.singular,
+                    storage_j: s.storage_j,
+                    leader_potential_j: n.leader_potential_j,
+                },
+                false,
+            );
             let sample = AgentSample {
                 t_s: t,
                 q: &s.q[..s.n],
@@ -266,12 +227,7 @@ pub fn run(
                 o.agent(i, &sample);
             }
         }
-        if scenario.method == Method::IdaPbc {
-            if let Some(prev) = hd_prev {
-                hd_max_increase = hd_max_increase.max(hd - prev);
-            }
-            hd_prev = Some(hd);
-        }
+        stats.end_step(true);
         if k == steps {
             break;
         }
@@ -282,81 +238,47 @@ pub fn run(
     for o in observers.iter_mut() {
         o.finish().map_err(SimError::Observer)?;
     }
-
+    let end = |agent: usize, e: usize| {
+        nodes[agent]
+            .ends
+            .iter()
+            .find(|end| end.edge == e)
+            .map(|end| end.counters())
+    };
+    let link_ledger = summary::link_ledger(scenario, |e, d| *links[e][d].stats(), end);
+    // A stopped run ran steps 0 .. k - 1 whole (step k's commands were not all applied).
+    let steps_run = stop.as_ref().map_or(steps, |(_, k, _)| *k);
+    let mut summary = stats.summary(
+        steps_run,
+        |i| {
+            let a = &nodes[i].agent;
+            let s = a.signals();
+            AgentEnd {
+                model: a.kind(),
+                method: a.method(),
+                z: s.z,
+                q: &s.q[..s.n],
+            }
+        },
+        end,
+        link_ledger,
+        wall.elapsed().as_secs_f64(),
+    );
     let names = |i: usize| scenario.agents[i].name.clone();
-    let channel_min = ledgers
-        .iter()
-        .map(|l| l.min_energy_j())
-        .fold(f64::INFINITY, f64::min);
-    Ok(Summary {
-        scenario: scenario.name.clone(),
-        duration_s: steps as f64 * ts,
-        agents: nodes
-            .iter()
-            .enumerate()
-            .map(|(i, n)| {
-                let a = &n.agent;
-                let s = a.signals();
-                AgentSummary {
-                    name: names(i),
-                    model: a.kind().to_string(),
-                    method: a.method().to_string(),
-                    z_final: s.z,
-                    q_final: s.q[..s.n].to_vec(),
-                    path_length_m: agent_stats[i].path,
-                    max_abs_tau: agent_stats[i].max_tau.clone(),
-                    singular_steps: agent_stats[i].singular,
-                }
-            })
-            .collect(),
-        edges: scenario
-            .edges
-            .iter()
-            .zip(&edge_stats)
-            .zip(&ledgers)
-            .map(|((e, st), ledger)| {
-                let below = |last: Option<f64>| match last {
-                    None => Some(0.0),
-                    Some(t) if t + 0.5 * ts < steps as f64 * ts => Some(t + ts),
-                    Some(_) => None,
-                };
-                EdgeSummary {
-                    a: names(e.a),
-                    b: names(e.b),
-                    error_final_m: st.error,
-                    t_below_1cm_s: below(st.last_above_cm),
-                    t_below_1mm_s: below(st.last_above_mm),
-                    channel_min_j: (scenario.method == Method::RPbc).then(|| ledger.min_energy_j()),
-                }
-            })
-            .collect(),
-        energy: EnergySummary {
-            hd_max_increase_per_step_j: (scenario.method == Method::IdaPbc
-                && hd_max_increase.is_finite())
-            .then_some(hd_max_increase),
-            channel_min_j: (scenario.method == Method::RPbc && channel_min.is_finite())
-                .then_some(channel_min),
-        },
-        wall_time_s: wall.elapsed().as_secs_f64(),
-        method: scenario.method.as_str().to_string(),
-        period_s: ts,
-        steps,
-        integrator: format!("rk4 x{} per period (zero-order hold)", scenario.substeps),
-        links: link_summaries(scenario, &links, &nodes),
-    })
-}
-
-/// The summary's `links`: each directed link's counters merged with its receiver's.
-fn link_summaries(scenario: &Scenario, links: &[[Link; 2]], nodes: &[Node]) -> Vec<LinkSummary> {
-    summary::link_ledger(
-        scenario,
-        |e, d| *links[e][d].stats(),
-        |to, e| {
-            nodes[to]
-                .ends
-                .iter()
-                .find(|end| end.edge == e)
-                .map(|end| *end.stats())
-        },
-    )
+    summary.stopped = stop.as_ref().map(|(i, k, fault)| RunStop {
+        agent: names(*i),
+        step: *k,
+        t_s: *k as f64 * ts,
+        reason: fault.to_string(),
+    });
+    match stop {
+        None => Ok(summary),
+        Some((i, k, fault)) => Err(SimError::Agent {
+            agent: names(i),
+            step: k,
+            t_s: k as f64 * ts,
+            fault: Box::new(fault),
+            summary: Some(Box::new(summary)),
+        }),
+    }
 }

@@ -41,6 +41,20 @@ pub struct Summary {
     /// Plant integrator, e.g. "rk4 x2 per period (zero-order hold)".
     pub integrator: String,
     pub links: Vec<LinkSummary>,
+    /// Where and why the run stopped before its end (absent when it ran to the end): then
+    /// `steps` and `duration_s` are what was run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stopped: Option<RunStop>,
+}
+
+/// An agent stopped the run: at which control step, and why (its fault, e.g. an input beyond
+/// its bound). Nothing of that step's command reached its robot.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct RunStop {
+    pub agent: String,
+    pub step: u64,
+    pub t_s: f64,
+    pub reason: String,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -75,6 +89,23 @@ pub struct EdgeSummary {
     pub t_below_1mm_s: Option<f64>,
     /// Smallest channel energy E_ch(k) over the run (J), r-PBC only.
     pub channel_min_j: Option<f64>,
+    /// E_ch at the end (J), r-PBC only: equals the sum of `energy_in_j - energy_out_j` over the
+    /// edge's two links, to rounding (docs/algorithms.md 1.3).
+    #[serde(default)]
+    pub channel_energy_j: Option<f64>,
+    /// Scaled coupling (r-PBC): samples whose loop had several solutions, and which was taken.
+    #[serde(default)]
+    pub loop_solutions: Option<LoopSummary>,
+}
+
+/// The scaled coupling's loop over a run, both ends together (docs/algorithms.md 1.2): how many
+/// end-samples had more than one solution, and on which piece of the profile the one taken lay.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct LoopSummary {
+    pub samples_multiple: u64,
+    pub taken_inner: u64,
+    pub taken_outer: u64,
+    pub taken_flat: u64,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -100,36 +131,58 @@ pub struct LinkSummary {
     #[serde(deserialize_with = "nan_if_null")]
     pub energy_out_j: f64,
     pub packets_duplicated: u64,
-    /// Energy of lost packets, of packets still in flight, and arrived but not released (J).
+    /// Used by the receiver; in the link, between processes or buffered at the end; and
+    /// `sent + duplicated - (delivered + lost + late + rejected + in_flight)`, 0 when the ledger
+    /// balances (coop_network::LinkLedger).
+    #[serde(default)]
+    pub packets_delivered: u64,
+    #[serde(default)]
+    pub packets_in_flight: u64,
+    #[serde(default)]
+    pub packets_unaccounted: i64,
+    /// Energy of lost packets, of packets still in flight, and arrived but not drawn (J).
     #[serde(deserialize_with = "nan_if_null")]
     pub energy_lost_j: f64,
     #[serde(deserialize_with = "nan_if_null")]
     pub energy_in_transit_j: f64,
     #[serde(deserialize_with = "nan_if_null")]
     pub energy_held_back_j: f64,
+    /// `in - out - lost - in_transit - held_back` (J): rounding only.
+    #[serde(default, deserialize_with = "nan_if_null")]
+    pub energy_unaccounted_j: f64,
+}
+
+impl LinkSummary {
+    /// Whether the packet ledger balances: every packet sent is delivered, lost, late,
+    /// rejected or still in flight.
+    pub fn balanced(&self) -> bool {
+        self.packets_unaccounted == 0
+    }
 }
 
 /// Each directed link's ledger, in edge order, a -> b then b -> a: the counters of edge `e`'s
-/// link in direction `d` (0: a -> b) from `link(e, d)`, merged with what its receiving agent's end
-/// saw, `receiver(to, e)`; a link whose receiver is unknown is left out. `coop sim` reads both
-/// from its own objects, `coop run` from the emulator's and the agents' reports.
+/// link in direction `d` (0: a -> b) from `link(e, d)`, merged with what its sending and
+/// receiving agents' ends counted, `end(agent, e)`; a link with an unknown end is left out.
+/// `coop sim` reads both from its own objects, `coop run` from the emulator's and the agents'
+/// reports.
 pub fn link_ledger(
     scenario: &coop_scenario::Scenario,
     link: impl Fn(usize, usize) -> coop_network::LinkStats,
-    receiver: impl Fn(usize, usize) -> Option<coop_network::ReceiveStats>,
+    end: impl Fn(usize, usize) -> Option<coop_network::EndCounters>,
 ) -> Vec<LinkSummary> {
     let mut out = Vec::with_capacity(2 * scenario.edges.len());
     for (e, spec) in scenario.edges.iter().enumerate() {
         let ends = [spec.a, spec.b];
         for d in 0..2 {
             let (from, to) = (ends[d], ends[1 - d]);
-            let Some(received) = receiver(to, e) else {
+            let (Some(sender), Some(received)) = (end(from, e), end(to, e)) else {
                 continue;
             };
             out.push(LinkSummary::from(coop_network::LinkLedger::from_parts(
                 &scenario.agents[from].name,
                 &scenario.agents[to].name,
                 &link(e, d),
+                &sender,
                 &received,
             )));
         }
@@ -149,9 +202,13 @@ impl From<coop_network::LinkLedger> for LinkSummary {
             energy_in_j: l.energy_in_j,
             energy_out_j: l.energy_out_j,
             packets_duplicated: l.packets_duplicated,
+            packets_delivered: l.packets_delivered,
+            packets_in_flight: l.packets_in_flight,
+            packets_unaccounted: l.packets_unaccounted,
             energy_lost_j: l.energy_lost_j,
             energy_in_transit_j: l.energy_in_transit_j,
             energy_held_back_j: l.energy_held_back_j,
+            energy_unaccounted_j: l.energy_unaccounted_j,
         }
     }
 }
@@ -172,6 +229,13 @@ impl Summary {
             self.period_s * 1e3,
             self.integrator
         );
+        if let Some(stop) = &self.stopped {
+            let _ = writeln!(
+                s,
+                "STOPPED at step {} (t = {:.4} s) by agent {}: {}",
+                stop.step, stop.t_s, stop.agent, stop.reason
+            );
+        }
         let _ = writeln!(
             s,
             "{:<10} {:<11} {:>20} {:>10} {:>14} {:>9}",
@@ -187,21 +251,30 @@ impl Summary {
         }
         let _ = writeln!(
             s,
-            "{:<22} {:>14} {:>12} {:>12} {:>14}",
-            "edge", "error (m)", "<1 cm at s", "<1 mm at s", "min E_ch (J)"
+            "{:<22} {:>14} {:>12} {:>12} {:>14} {:>14}",
+            "edge", "error (m)", "<1 cm at s", "<1 mm at s", "min E_ch (J)", "E_ch end (J)"
         );
         let opt =
             |x: Option<f64>, p: usize| x.map_or("never".to_string(), |v| format!("{v:.*}", p));
         for e in &self.edges {
             let _ = writeln!(
                 s,
-                "{:<22} {:>14.3e} {:>12} {:>12} {:>14}",
+                "{:<22} {:>14.3e} {:>12} {:>12} {:>14} {:>14}",
                 format!("{} - {}", e.a, e.b),
                 e.error_final_m,
                 opt(e.t_below_1cm_s, 3),
                 opt(e.t_below_1mm_s, 3),
-                e.channel_min_j.map_or("-".into(), |v| format!("{v:.3e}"))
+                e.channel_min_j.map_or("-".into(), |v| format!("{v:.3e}")),
+                e.channel_energy_j
+                    .map_or("-".into(), |v| format!("{v:.4e}"))
             );
+            if let Some(l) = e.loop_solutions.as_ref().filter(|l| l.samples_multiple > 0) {
+                let _ = writeln!(
+                    s,
+                    "  loop: {} end-samples with several solutions; taken: {} inner, {} outer, {} flat",
+                    l.samples_multiple, l.taken_inner, l.taken_outer, l.taken_flat
+                );
+            }
         }
         if let Some(h) = self.energy.hd_max_increase_per_step_j {
             let _ = writeln!(s, "H_d largest one-step increase: {h:.3e} J");
@@ -213,20 +286,26 @@ impl Summary {
         {
             let _ = writeln!(
                 s,
-                "{:<22} {:>8} {:>7} {:>7} {:>9} {:>12} {:>12}",
-                "link", "sent", "lost", "late", "rejected", "E in (J)", "E out (J)"
+                "{:<22} {:>8} {:>7} {:>7} {:>9} {:>9} {:>12} {:>12}",
+                "link", "sent", "lost", "late", "rejected", "in flight", "E in (J)", "E out (J)"
             );
             for l in &self.links {
                 let _ = writeln!(
                     s,
-                    "{:<22} {:>8} {:>7} {:>7} {:>9} {:>12.4e} {:>12.4e}",
+                    "{:<22} {:>8} {:>7} {:>7} {:>9} {:>9} {:>12.4e} {:>12.4e}{}",
                     format!("{} -> {}", l.from, l.to),
                     l.packets_sent,
                     l.packets_lost,
                     l.packets_late,
                     l.packets_rejected,
+                    l.packets_in_flight,
                     l.energy_in_j,
-                    l.energy_out_j
+                    l.energy_out_j,
+                    if l.balanced() {
+                        String::new()
+                    } else {
+                        format!("  ({} packets unaccounted)", l.packets_unaccounted)
+                    }
                 );
             }
         }

@@ -1,7 +1,7 @@
 //! The five figures, drawn from a [`PlotRecorder`]'s history with plotters' bitmap backend.
 
 use std::error::Error;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::coord::Shift;
@@ -55,20 +55,21 @@ fn color(i: usize) -> RGBColor {
 
 const COORD_NAMES: [&str; 3] = ["x", "y", "z"];
 
-pub(crate) fn draw_all(rec: &PlotRecorder, dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+/// Draws figure `index` of [`FIGURE_FILES`] into the file at `into` (a partial file that the
+/// caller renames to `target`, the name errors give).
+pub(crate) fn draw(
+    rec: &PlotRecorder,
+    index: usize,
+    into: &Path,
+    target: &Path,
+) -> Result<(), PlotError> {
     font::ensure_registered()?;
     let figures: [fn(&PlotRecorder, &Path) -> DrawResult; 5] =
         [paths, coordinates, consensus_error, joints, energy];
-    let mut written = Vec::with_capacity(figures.len());
-    for (name, draw) in FIGURE_FILES.iter().zip(figures) {
-        let path = dir.join(name);
-        draw(rec, &path).map_err(|e| PlotError::Draw {
-            path: path.clone(),
-            reason: e.to_string(),
-        })?;
-        written.push(path);
-    }
-    Ok(written)
+    figures[index](rec, into).map_err(|e| PlotError::Draw {
+        path: target.to_path_buf(),
+        reason: e.to_string(),
+    })
 }
 
 fn title(rec: &PlotRecorder, what: &str) -> String {

@@ -38,4 +38,8 @@ pub enum PlotError {
     Font(String),
     #[error("drawing {path}: {reason}")]
     Draw { path: PathBuf, reason: String },
+    #[error(transparent)]
+    Output(#[from] coop_output::OutputError),
+    #[error("{}", .0.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("; "))]
+    Several(Vec<PlotError>),
 }

@@ -3,9 +3,11 @@
 
 use std::path::{Path, PathBuf};
 
+use coop_output::AtomicFile;
+
 use super::figures;
 use super::history::Series;
-use super::PlotError;
+use super::{PlotError, FIGURE_FILES};
 use coop_engine::observe::{AgentSample, EdgeSample, RunMeta, RunObserver};
 
 /// Sim time between kept samples (s): 10 ms resolves the paper's transients (about 1 s).
@@ -55,9 +57,13 @@ pub(crate) const EDGE_ERROR: usize = 0;
 pub(crate) const EDGE_LEDGER: usize = 1;
 
 /// Draws `paths.png`, `coordinates.png`, `consensus_error.png`, `joints.png` and `energy.png`
-/// into its directory on `finish`.
+/// into its directory on `finish`. Each figure is drawn into a partial file beside its target
+/// and renamed into place when whole (an existing figure is never left half drawn);
+/// [`PlotRecorder::prepare`] creates those files up front, to learn before a run that the
+/// directory cannot be written.
 pub struct PlotRecorder {
     dir: PathBuf,
+    outputs: Vec<AtomicFile>,
     rows: usize,
     pub(crate) scenario: String,
     pub(crate) agents: Vec<AgentHistory>,
@@ -76,6 +82,7 @@ impl PlotRecorder {
         };
         Self {
             dir: dir.as_ref().to_path_buf(),
+            outputs: Vec::new(),
             rows: (duration / PLOT_INTERVAL_S).ceil() as usize + 2,
             scenario: String::new(),
             agents: Vec::new(),
@@ -88,7 +95,26 @@ impl PlotRecorder {
         &self.dir
     }
 
-    /// Draws every figure; returns the files written.
+    /// Creates the directory and a partial file for every figure: fails now if they cannot be
+    /// written. `write_figures` does this itself when it was not done.
+    pub fn prepare(&mut self) -> Result<(), PlotError> {
+        if !self.outputs.is_empty() {
+            return Ok(());
+        }
+        std::fs::create_dir_all(&self.dir).map_err(|source| PlotError::CreateDir {
+            path: self.dir.clone(),
+            source,
+        })?;
+        let outputs = FIGURE_FILES
+            .iter()
+            .map(|name| AtomicFile::create(self.dir.join(name)))
+            .collect::<Result<Vec<_>, _>>()?;
+        self.outputs = outputs;
+        Ok(())
+    }
+
+    /// Draws every figure; returns the files written. A figure that fails does not stop the
+    /// others; the error names every figure not written.
     pub fn write_figures(&mut self) -> Result<Vec<PathBuf>, PlotError> {
         if let Some(e) = self.error.take() {
             return Err(e);
@@ -99,11 +125,26 @@ impl PlotRecorder {
         for e in &mut self.edges {
             e.series.close();
         }
-        std::fs::create_dir_all(&self.dir).map_err(|source| PlotError::CreateDir {
-            path: self.dir.clone(),
-            source,
-        })?;
-        figures::draw_all(self, &self.dir)
+        self.prepare()?;
+        let mut written = Vec::with_capacity(FIGURE_FILES.len());
+        let mut failed = Vec::new();
+        let outputs = std::mem::take(&mut self.outputs);
+        for (index, out) in outputs.into_iter().enumerate() {
+            let target = out.path().to_path_buf();
+            // The encoder writes by path: into the partial file, which commit then renames.
+            match figures::draw(self, index, out.temp_path(), &target) {
+                Ok(()) => match out.commit() {
+                    Ok(()) => written.push(target),
+                    Err(e) => failed.push(PlotError::Output(e)),
+                },
+                Err(e) => failed.push(e),
+            }
+        }
+        match failed.len() {
+            0 => Ok(written),
+            1 => Err(failed.pop().expect("one error")),
+            _ => Err(PlotError::Several(failed)),
+        }
     }
 
     fn fail(&mut self, e: PlotError) {

@@ -8,12 +8,15 @@
 //!   error_m, at every control step; channel metadata `a`, `b` (agent names).
 //!
 //! Log and publish time are the sample time in ns. Non-finite numbers are written as `null` and
-//! read back as NaN. See [`recorder`] for what survives a crash.
+//! read back as NaN. See [`recorder`] for what survives a crash, and [`recover()`] for turning
+//! what survived into a complete file.
 
+pub mod join;
 mod json;
 mod meta;
 mod recorded_run;
 pub mod recorder;
+pub mod recover;
 pub mod schema;
 
 use std::path::PathBuf;
@@ -21,6 +24,7 @@ use std::path::PathBuf;
 pub use meta::{RecordedAgent, RecordedEdge, RecordedMeta};
 pub use recorded_run::{AgentRecord, AgentTrack, EdgeRecord, EdgeTrack, RecordedRun};
 pub use recorder::{ExtraChannel, McapRecorder, RecordOptions};
+pub use recover::{recover, Recovery};
 
 /// What can go wrong while recording or reading a recording; each names the file.
 #[derive(Debug, thiserror::Error)]
@@ -30,11 +34,13 @@ pub enum RecordError {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("writing MCAP file {path}: {source}")]
+    #[error("writing MCAP file {path}: {}", with_causes(.source))]
     Write {
         path: PathBuf,
         source: mcap::McapError,
     },
+    #[error(transparent)]
+    Output(#[from] coop_output::OutputError),
     #[error("closing MCAP file {path}: {source}")]
     Io {
         path: PathBuf,
@@ -68,7 +74,7 @@ pub enum RecordError {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("MCAP file {path} is complete but damaged: {source}")]
+    #[error("MCAP file {path} is complete but damaged: {}", with_causes(.source))]
     Damaged {
         path: PathBuf,
         source: mcap::McapError,
@@ -81,4 +87,20 @@ pub enum RecordError {
         schema: &'static str,
         source: serde_json::Error,
     },
+}
+
+/// An error and its causes, `a: b: c` (mcap's I/O error hides the OS's reason in its source).
+fn with_causes(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let more = c.to_string();
+        // Some errors already print their source; say each reason once.
+        if !text.contains(&more) {
+            text.push_str(": ");
+            text.push_str(&more);
+        }
+        cause = c.source();
+    }
+    text
 }

@@ -9,12 +9,19 @@
 //! only the open chunk is lost. [`McapRecorder::finish_file`] (or the trait's `finish`) writes the
 //! summary section and footer, making the file indexed and complete. Power loss is not covered
 //! (no fsync per chunk), only process death.
+//!
+//! Atomicity: the recording is written to a partial file beside the target
+//! (`<stem>.<tag>.partial.mcap`, [`McapRecorder::partial_path`]) and renamed over the target only
+//! by a successful [`McapRecorder::finish_file`]: an existing file of that name is kept whole
+//! until then, and never truncated by a failing run. After a crash or a failed finish the partial
+//! file stays (unless [`McapRecorder::keep_partial_on_failure`] said otherwise); `coop recover`
+//! turns it into a complete file.
 
 use std::collections::BTreeMap;
-use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
+use coop_output::{AtomicFile, Leftover};
 use mcap::records::MessageHeader;
 use mcap::{Compression, WriteOptions, Writer};
 
@@ -65,8 +72,10 @@ struct Channel {
 /// index, I/O) is kept, recording stops, and `finish` reports it after closing the file.
 pub struct McapRecorder {
     path: PathBuf,
+    partial: PathBuf,
+    keep_partial: bool,
     options: RecordOptions,
-    writer: Option<Writer<BufWriter<File>>>,
+    writer: Option<Writer<BufWriter<AtomicFile>>>,
     started: bool,
     agents: Vec<Channel>,
     edges: Vec<Channel>,
@@ -87,7 +96,8 @@ const MESSAGE_RECORD_OVERHEAD: usize = 1 + 8 + 2 + 4 + 8 + 8;
 const MAX_T_S: f64 = 1.8e10;
 
 impl McapRecorder {
-    /// Creates (truncates) `path` with the default [`RecordOptions`].
+    /// Starts a recording that becomes `path` when finished, with the default [`RecordOptions`].
+    /// Fails at once when `path`'s directory cannot be written.
     pub fn create(path: impl AsRef<Path>) -> Result<Self, RecordError> {
         Self::create_with(path, RecordOptions::default())
     }
@@ -103,10 +113,19 @@ impl McapRecorder {
                 options.chunk_span_s
             )));
         }
-        let file = File::create(&path).map_err(|source| RecordError::Create {
-            path: path.clone(),
-            source,
-        })?;
+        let mut file = AtomicFile::create(&path)?;
+        if file.is_in_place() {
+            // mcap's writer seeks back to fill in each chunk's length; a device or pipe
+            // (`/dev/null`) cannot be, and would panic it.
+            return Err(RecordError::Create {
+                path,
+                source: std::io::Error::other(
+                    "it is a device or pipe; an MCAP recording needs a regular file",
+                ),
+            });
+        }
+        file.set_leftover(Leftover::Keep);
+        let partial = file.temp_path().to_path_buf();
         let write_options = WriteOptions::new()
             .library(concat!("coop-record ", env!("CARGO_PKG_VERSION")))
             .compression(options.compress.then_some(Compression::Zstd))
@@ -127,6 +146,8 @@ impl McapRecorder {
         })?;
         Ok(Self {
             path,
+            partial,
+            keep_partial: true,
             options,
             writer: Some(writer),
             started: false,
@@ -142,8 +163,20 @@ impl McapRecorder {
         })
     }
 
+    /// The file the recording becomes when finished.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// The partial file the recording is written to until it is finished.
+    pub fn partial_path(&self) -> &Path {
+        &self.partial
+    }
+
+    /// Whether a failed finish leaves the partial file for `coop recover` (default) or removes
+    /// it (`coop sim`, whose run can simply be repeated, frees the space).
+    pub fn keep_partial_on_failure(&mut self, keep: bool) {
+        self.keep_partial = keep;
     }
 
     /// Messages written so far (including `/run/meta`).
@@ -331,8 +364,17 @@ impl McapRecorder {
     /// error met while recording, if any (the file is closed either way).
     pub fn finish_file(&mut self) -> Result<(), RecordError> {
         if let Some(writer) = self.writer.take() {
-            if let Err(e) = close(&self.path, writer) {
+            // A recording cut short by a write error is not put in place of an existing file;
+            // one stopped by a bad sample is whole up to it, and is.
+            let io_failed = matches!(
+                self.error,
+                Some(RecordError::Write { .. } | RecordError::Io { .. } | RecordError::Output(_))
+            );
+            if let Err(e) = close(&self.path, writer, !io_failed) {
                 self.error.get_or_insert(e);
+            }
+            if self.error.is_some() && !self.keep_partial {
+                self.remove_partial();
             }
         }
         match self.error.take() {
@@ -345,6 +387,26 @@ impl McapRecorder {
         self.error.get_or_insert(error);
     }
 
+    /// Removes a failed recording's partial file; a device or pipe written in place
+    /// (`/dev/null`) is its own "partial file" and is never removed.
+    fn remove_partial(&self) {
+        if self.partial != self.path {
+            let _ = std::fs::remove_file(&self.partial);
+        }
+    }
+}
+
+impl Drop for McapRecorder {
+    /// A recorder dropped unfinished keeps its partial file (a crash's evidence) unless told
+    /// not to by [`McapRecorder::keep_partial_on_failure`].
+    fn drop(&mut self) {
+        if !self.keep_partial && self.writer.take().is_some() {
+            self.remove_partial();
+        }
+    }
+}
+
+impl McapRecorder {
     /// Log time in ns for sample time `t_s`, or `None` if it is not a time.
     fn log_time(t_s: f64) -> Option<u64> {
         (t_s.is_finite() && (0.0..MAX_T_S).contains(&t_s)).then(|| (t_s * 1e9).round() as u64)
@@ -434,21 +496,28 @@ impl McapRecorder {
     }
 }
 
-/// Summary section, footer, then flush and sync: the file is complete once this returns.
-fn close(path: &Path, mut writer: Writer<BufWriter<File>>) -> Result<(), RecordError> {
+/// Summary section, footer, flush, then (when `commit`) sync and rename into place: the file is
+/// complete once this returns Ok.
+fn close(
+    path: &Path,
+    mut writer: Writer<BufWriter<AtomicFile>>,
+    commit: bool,
+) -> Result<(), RecordError> {
     writer.finish().map_err(|source| RecordError::Write {
         path: path.to_path_buf(),
         source,
     })?;
-    let io_err = |source| RecordError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
     let file = writer
         .into_inner()
         .into_inner()
-        .map_err(|e| io_err(e.into_error()))?;
-    file.sync_data().map_err(io_err)
+        .map_err(|e| RecordError::Io {
+            path: path.to_path_buf(),
+            source: e.into_error(),
+        })?;
+    if commit {
+        file.commit()?;
+    }
+    Ok(())
 }
 
 impl RunObserver for McapRecorder {

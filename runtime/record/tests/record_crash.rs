@@ -4,6 +4,7 @@
 mod record_support;
 
 use std::io::{BufRead, BufReader};
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
 
 use coop_engine::observe::RunObserver;
@@ -47,12 +48,16 @@ fn a_writer_dropped_without_finish_keeps_every_flushed_chunk() {
         compress: true,
     };
     let mut rec = McapRecorder::create_with(&path, options).unwrap();
+    let partial = rec.partial_path().to_path_buf();
     rec.start(&synth::meta()).unwrap();
     synth::drive(&mut rec, 0, 400);
     rec.flush().unwrap();
     synth::drive(&mut rec, 400, 450);
     // A crash: no finish, no destructors, the open chunk and the buffered bytes are gone.
     std::mem::forget(rec);
+    // The target appears only when finished; what was recorded is in the partial file.
+    assert!(!path.exists());
+    let path = partial;
 
     let s = RecordedRun::open(&path).unwrap();
     assert!(!s.complete);
@@ -76,8 +81,9 @@ fn a_run_killed_before_its_first_step_still_names_its_channels() {
     let path = dir.path().join("early.mcap");
     let mut rec = McapRecorder::create(&path).unwrap();
     rec.start(&synth::meta()).unwrap();
+    let partial = rec.partial_path().to_path_buf();
     std::mem::forget(rec);
-    let s = RecordedRun::open(&path).unwrap();
+    let s = RecordedRun::open(&partial).unwrap();
     assert_eq!(s.meta.as_ref().unwrap().agents.len(), 3);
     assert_eq!(s.agents.len(), 3);
     assert_eq!(s.sample_count(), 0);
@@ -97,7 +103,10 @@ fn child_records_until_killed() {
     rec.start(&synth::meta()).unwrap();
     synth::drive(&mut rec, 0, FLUSHED_STEPS);
     rec.flush().unwrap();
-    println!("COOP-FLUSHED {FLUSHED_STEPS}");
+    println!(
+        "COOP-FLUSHED {FLUSHED_STEPS} {}",
+        rec.partial_path().display()
+    );
     // Keep recording (the default chunk policy closes chunks on its own) until killed; the
     // bound only keeps a forgotten child from running forever.
     let mut step = FLUSHED_STEPS;
@@ -132,21 +141,29 @@ fn a_recorder_killed_with_sigkill_leaves_a_readable_file() {
         .map_while(Result::ok)
         // libtest prints "test NAME ... " before the marker, on the same line.
         .find_map(|line| {
-            let (_, n) = line.split_once("COOP-FLUSHED ")?;
-            Some(n.trim().parse::<u64>().unwrap())
+            let (_, rest) = line.split_once("COOP-FLUSHED ")?;
+            let (n, partial) = rest.trim().split_once(' ')?;
+            Some((n.parse::<u64>().unwrap(), PathBuf::from(partial)))
         });
     child.kill().unwrap(); // SIGKILL
     let status = child.wait().unwrap();
-    let flushed = flushed.expect("child never reported its flush");
+    let (flushed, partial) = flushed.expect("child never reported its flush");
     assert_eq!(flushed, FLUSHED_STEPS);
 
-    let s = RecordedRun::open(&path).unwrap();
-    if status.success() {
+    let s = if status.success() {
         // The child outran the kill and finished: nothing to test about truncation.
+        let s = RecordedRun::open(&path).unwrap();
         assert!(s.complete);
+        s
     } else {
+        assert!(
+            !path.exists(),
+            "killed before finish, yet {path:?} is in place"
+        );
+        let s = RecordedRun::open(&partial).unwrap();
         assert!(!s.complete, "killed before finish, yet the footer is there");
-    }
+        s
+    };
     let steps = assert_prefix(&s, FLUSHED_STEPS);
     eprintln!("{steps} steps readable after SIGKILL ({flushed} flushed before the kill)");
 }

@@ -311,15 +311,18 @@ fn extra_json_channels_carry_process_statistics() {
 #[test]
 fn dropping_the_recorder_without_finish_still_completes_the_file() {
     // Unwinding (a panic in the run loop) drops the recorder; mcap's writer then writes the
-    // footer itself.
+    // footer itself, into the partial file: a failed run does not replace the target.
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("dropped.mcap");
+    let partial;
     {
         let mut rec = McapRecorder::create(&path).unwrap();
+        partial = rec.partial_path().to_path_buf();
         rec.start(&synth::meta()).unwrap();
         synth::drive(&mut rec, 0, 50);
     }
-    let s = RecordedRun::open(&path).unwrap();
+    assert!(!path.exists());
+    let s = RecordedRun::open(&partial).unwrap();
     assert!(s.complete);
     assert_eq!(s.sample_count(), 5 * 50);
 }

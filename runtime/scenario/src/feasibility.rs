@@ -5,7 +5,7 @@
 //! 10 000-agent file is checked in milliseconds. `scenario::load` runs it on every file;
 //! `coop check` adds the Laplacian spectrum.
 
-use super::validate::{AgentSpec, EdgeSpec};
+use crate::spec::{AgentSpec, EdgeSpec};
 use coop_network::graph::{
     CycleResidual, FormationCheck, Graph, GraphEdge, GraphError, LeaderResidual,
 };

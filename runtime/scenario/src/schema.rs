@@ -29,6 +29,9 @@ pub struct RawScenario {
     pub agents: Vec<RawAgent>,
     #[serde(default)]
     pub edges: Vec<RawEdge>,
+    /// Machines of a run across hosts (`crate::hosts`); none: every agent on this machine.
+    #[serde(default)]
+    pub hosts: Vec<crate::hosts::RawHost>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -110,6 +113,11 @@ pub struct RawAgent {
     /// `coop run`, real time: `"never"` (default) or `"on-failure"`: start the agent's process
     /// again when it dies; it rejoins the run at its current step.
     pub restart: Option<Spanned<String>>,
+    /// The `[[hosts]]` entry that runs this agent (required when hosts are declared).
+    pub host: Option<Spanned<String>>,
+    /// |tau_j| <= torque_limit[j] for each of the m inputs (N m, N, or m/s^2 for a point mass),
+    /// at most the robot's documented limits; default those limits.
+    pub torque_limit: Option<SVec>,
 }
 
 /// `backend = { kind = "sim" }` (default),

@@ -18,12 +18,14 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
+use super::domain::TransportDomain;
 use super::error::TransportError;
 use super::wakeup::{Ringer, WakeupBuilder};
 
 /// Settings of one channel; finish with [`ChannelBuilder::sender`] or [`ChannelBuilder::receiver`].
 pub struct ChannelBuilder<'n, T> {
     node: &'n Node<ipc::Service>,
+    domain: &'n TransportDomain,
     service: String,
     buffer: usize,
     history: usize,
@@ -50,9 +52,14 @@ impl<'n, T> ChannelBuilder<'n, T>
 where
     T: ZeroCopySend + Debug + Copy + 'static,
 {
-    pub(crate) fn new(node: &'n Node<ipc::Service>, service: &str) -> Self {
+    pub(crate) fn new(
+        node: &'n Node<ipc::Service>,
+        domain: &'n TransportDomain,
+        service: &str,
+    ) -> Self {
         Self {
             node,
+            domain,
             service: service.to_string(),
             buffer: 16,
             history: 0,
@@ -98,7 +105,8 @@ where
             service: self.service.clone(),
             reason,
         };
-        let name = ServiceName::new(&self.service).map_err(|e| err(format!("{e:?}")))?;
+        let name = ServiceName::new(&self.domain.salted(&self.service))
+            .map_err(|e| err(format!("{e:?}")))?;
         self.node
             .service_builder(&name)
             .publish_subscribe::<T>()
@@ -134,7 +142,7 @@ where
                     reason: e.to_string(),
                 })?;
         let ringer = match &self.ring {
-            Some(wake) => Some(WakeupBuilder::new(self.node, wake).ringer()?),
+            Some(wake) => Some(WakeupBuilder::new(self.node, self.domain, wake).ringer()?),
             None => None,
         };
         Ok(Sender {

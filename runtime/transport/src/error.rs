@@ -25,4 +25,9 @@ pub enum TransportError {
     Receive { service: String, reason: String },
     #[error("cannot wait on event {service:?}: {reason}")]
     Wait { service: String, reason: String },
+    #[error("unsafe or unusable transport location {path}: {reason}")]
+    Domain {
+        path: std::path::PathBuf,
+        reason: String,
+    },
 }

@@ -22,18 +22,29 @@
 //! [`ZeroCopySend`] (re-exported here). A type from a crate that does not depend on iceoryx2 can
 //! be carried inside a `#[repr(C)]` wrapper defined here with `unsafe impl ZeroCopySend`.
 //! Ports are not `Send`: create them in the thread that uses them.
+//!
+//! Every node lives in a [`TransportDomain`]: a private directory and private file names that
+//! other users of the machine cannot reach, plant files in, or predict (see [`domain`]). All
+//! processes of one run use the run's domain, [`TransportDomain::for_run`].
 
 pub mod channel;
+pub mod domain;
 pub mod error;
 pub mod names;
 pub mod node;
+pub mod seam;
 pub mod wait;
 pub mod wakeup;
+pub mod zenoh;
 
 pub use channel::{ChannelBuilder, Receiver, Sender};
+pub use domain::TransportDomain;
 pub use error::TransportError;
 pub use iceoryx2::prelude::ZeroCopySend;
 pub use names::{RunId, ServiceNames};
 pub use node::{TransportNode, TransportNodeBuilder};
-pub use wait::wait_until;
+pub use seam::{
+    FramePayload, PacketReceiver, PacketSender, ZenohPacketReceiver, ZenohPacketSender,
+};
+pub use wait::{wait_until, wait_until_either};
 pub use wakeup::{Ringer, Waiter, WakeupBuilder};

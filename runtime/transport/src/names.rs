@@ -49,6 +49,12 @@ impl RunId {
         Self(format!("r{}-{:x}", std::process::id(), t & 0xffff_ffff))
     }
 
+    /// The id of one host's part of a run across hosts, for its shared-memory services: hosts
+    /// that share a machine (and its `/dev/shm`) then never meet in iceoryx2, only over Zenoh.
+    pub fn on_host(&self, host: usize) -> Result<Self, TransportError> {
+        Self::new(&format!("{}-h{host}", self.0))
+    }
+
     /// The id text.
     pub fn as_str(&self) -> &str {
         &self.0

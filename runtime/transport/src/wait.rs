@@ -15,6 +15,17 @@ use iceoryx2::prelude::FileDescriptorBased;
 /// pending or the deadline is past). Returns the rings collected (0: the deadline passed).
 /// `service` names the wake-up in errors. RT-safe: one `ppoll` and the non-blocking drain.
 pub fn wait_until(waiter: &Waiter, deadline_ns: u64, service: &str) -> Result<u64, TransportError> {
+    wait_until_either(waiter, None, deadline_ns, service)
+}
+
+/// As [`wait_until`], and also woken by `arrival` (frames from another host, rung on Zenoh's
+/// threads): returns the rings of both (iceoryx2's and the arrival signal's).
+pub fn wait_until_either(
+    waiter: &Waiter,
+    arrival: Option<&crate::zenoh::ArrivalSignal>,
+    deadline_ns: u64,
+    service: &str,
+) -> Result<u64, TransportError> {
     let now = MonotonicClock::read();
     if deadline_ns > now {
         let rel = deadline_ns - now;
@@ -25,13 +36,21 @@ pub fn wait_until(waiter: &Waiter, deadline_ns: u64, service: &str) -> Result<u6
         // SAFETY: the descriptor belongs to the listener, which outlives this call; we neither
         // store nor close it.
         let fd = unsafe { waiter.raw().file_descriptor().native_handle() };
-        let mut pfd = libc::pollfd {
-            fd,
-            events: libc::POLLIN,
-            revents: 0,
-        };
-        // SAFETY: one valid pollfd, a valid timespec, no signal mask change.
-        let rc = unsafe { libc::ppoll(&mut pfd, 1, &timeout, std::ptr::null()) };
+        let mut pfd = [
+            libc::pollfd {
+                fd,
+                events: libc::POLLIN,
+                revents: 0,
+            },
+            libc::pollfd {
+                fd: arrival.map_or(-1, |a| a.raw_fd()),
+                events: libc::POLLIN,
+                revents: 0,
+            },
+        ];
+        let count = if arrival.is_some() { 2 } else { 1 };
+        // SAFETY: `count` valid pollfds, a valid timespec, no signal mask change.
+        let rc = unsafe { libc::ppoll(pfd.as_mut_ptr(), count, &timeout, std::ptr::null()) };
         if rc < 0 {
             let err = std::io::Error::last_os_error();
             if err.kind() != std::io::ErrorKind::Interrupted {
@@ -42,7 +61,8 @@ pub fn wait_until(waiter: &Waiter, deadline_ns: u64, service: &str) -> Result<u6
             }
         }
     }
-    waiter.try_wait()
+    let arrived = arrival.map_or(0, |a| a.drain());
+    Ok(waiter.try_wait()? + arrived)
 }
 
 #[cfg(test)]

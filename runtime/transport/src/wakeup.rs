@@ -4,15 +4,17 @@
 
 use std::time::Duration;
 
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
 
+use super::domain::TransportDomain;
 use super::error::TransportError;
 
 /// Builds the two ends of a wake-up event.
 pub struct WakeupBuilder<'n> {
     node: &'n Node<ipc::Service>,
+    domain: &'n TransportDomain,
     service: String,
     ringers: usize,
 }
@@ -34,9 +36,14 @@ pub struct Waiter {
 }
 
 impl<'n> WakeupBuilder<'n> {
-    pub(crate) fn new(node: &'n Node<ipc::Service>, service: &str) -> Self {
+    pub(crate) fn new(
+        node: &'n Node<ipc::Service>,
+        domain: &'n TransportDomain,
+        service: &str,
+    ) -> Self {
         Self {
             node,
+            domain,
             service: service.to_string(),
             ringers: DEFAULT_RINGERS,
         }
@@ -57,7 +64,8 @@ impl<'n> WakeupBuilder<'n> {
             service: self.service.clone(),
             reason,
         };
-        let name = ServiceName::new(&self.service).map_err(|e| err(format!("{e:?}")))?;
+        let name = ServiceName::new(&self.domain.salted(&self.service))
+            .map_err(|e| err(format!("{e:?}")))?;
         self.node
             .service_builder(&name)
             .event()
@@ -117,18 +125,24 @@ impl Ringer {
 
 impl Waiter {
     /// Sleeps until rung or `timeout` passed; returns the number of rings collected (0 on
-    /// timeout). Rings that arrived before the call return at once.
+    /// timeout). Rings that arrived before the call return at once. A signal that interrupts
+    /// the sleep (SIGCONT after a stop, a handled SIGTERM) ends it early with 0 rings: the
+    /// caller looks at its state and waits again, as after a timeout.
     pub fn wait(&self, timeout: Duration) -> Result<u64, TransportError> {
-        self.listener
-            .timed_wait(|_| {}, timeout)
-            .map_err(|e| self.wait_error(e.to_string()))
+        match self.listener.timed_wait(|_| {}, timeout) {
+            Ok(rings) => Ok(rings),
+            Err(ListenerWaitError::InterruptSignal) => Ok(0),
+            Err(e) => Err(self.wait_error(e.to_string())),
+        }
     }
 
-    /// Collects pending rings without sleeping.
+    /// Collects pending rings without sleeping (an interrupted collection counts as none).
     pub fn try_wait(&self) -> Result<u64, TransportError> {
-        self.listener
-            .try_wait(|_| {})
-            .map_err(|e| self.wait_error(e.to_string()))
+        match self.listener.try_wait(|_| {}) {
+            Ok(rings) => Ok(rings),
+            Err(ListenerWaitError::InterruptSignal) => Ok(0),
+            Err(e) => Err(self.wait_error(e.to_string())),
+        }
     }
 
     /// The underlying listener, to attach to a WaitSet.

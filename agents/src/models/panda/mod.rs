@@ -149,6 +149,16 @@ impl PandaModel {
         &self.prepared
     }
 
+    /// The same arm carrying `payload` rigidly on its flange (an end effector or a load; the
+    /// body expressed in the flange frame: mass, centre of mass, inertia about the centre of
+    /// mass in flange axes), merged into link 7 by the parallel-axis theorem.
+    pub fn with_flange_payload(&self, payload: &RigidBodyInertia) -> PandaModel {
+        let mut chain = self.chain;
+        let body = &mut chain.joints[PANDA_DOF - 1].body;
+        *body = body.merged(&payload.transformed(&chain.flange));
+        Self::new(chain, self.parameters)
+    }
+
     /// Which parameter set this model uses.
     pub fn parameters(&self) -> PandaParameters {
         self.parameters
@@ -330,6 +340,7 @@ impl MechanicalModel<7, 7, 2> for PandaModel {
             mass: d.mass,
             mass_dot: d.mass_dot,
             dh_dq: d.hamiltonian_gradient,
+            dv_dq: d.gravity,
             z: Vector::<2>::new(d.flange_position.x, d.flange_position.y),
             jac: d.flange_jacobian.fixed_rows::<2>(0).into_owned(),
             jac_dot: d.flange_jacobian_dot.fixed_rows::<2>(0).into_owned(),

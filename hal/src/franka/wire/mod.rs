@@ -8,6 +8,7 @@
 
 pub mod command;
 pub mod errors;
+pub mod gripper;
 pub mod state;
 pub mod status;
 pub mod tcp;

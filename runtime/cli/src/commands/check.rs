@@ -9,14 +9,26 @@ use std::path::PathBuf;
 pub struct CheckArgs {
     /// Scenario file (TOML, see scenarios/README.md).
     pub scenario: PathBuf,
+    /// Allow a run of up to this many control steps (default 10^7, MAX_STEPS), as `coop sim`
+    /// and `coop run` would be told.
+    #[arg(long, value_name = "N")]
+    pub max_steps: Option<u64>,
+    /// Also refuse (exit code 2) what only `coop run` refuses: names that cannot name its
+    /// processes and services, more edges per agent or agents per run than it carries, two
+    /// agents on one robot.
+    #[arg(long)]
+    pub run: bool,
 }
 
 pub fn run(args: &CheckArgs) -> Result<(), Failure> {
-    let s = coop_scenario::load(&args.scenario)?;
+    let s = super::load_scenario_with(&args.scenario, None, None, args.max_steps)?;
     let graph = analyse_graph(&s).map_err(|mut e| {
         e.file = args.scenario.display().to_string();
         e
     })?;
+    if args.run {
+        s.check_runnable()?;
+    }
     println!(
         "{}: ok — {} ({}), {} agents, {} edges, {:.3} s at {} Hz",
         args.scenario.display(),
@@ -27,6 +39,30 @@ pub fn run(args: &CheckArgs) -> Result<(), Failure> {
         s.duration_s,
         (1.0 / s.period_s).round()
     );
+    println!(
+        "  steps: {} control steps of {} s ({} agent-steps; at most {} without --max-steps)",
+        s.steps(None),
+        s.period_s,
+        s.steps(None).saturating_mul(s.agents.len() as u64),
+        coop_scenario::limits::MAX_STEPS
+    );
+    match s.check_runnable() {
+        Ok(()) => println!("  coop run: ok ({} agent processes)", s.agents.len()),
+        Err(e) => println!("  coop run: refuses it (coop sim runs it): {e}"),
+    }
+    // The one rule of coop run that depends on its mode, not on the file alone.
+    if let Some((i, a)) = s
+        .agents
+        .iter()
+        .enumerate()
+        .find(|(_, a)| a.backend != coop_scenario::BackendSpec::Sim)
+    {
+        println!(
+            "  coop run --lockstep: refuses it: agents[{i}] ({}) drives a real robot ({}); lock-step runs on virtual time, run it in real time",
+            a.name,
+            a.backend.kind()
+        );
+    }
     match &graph.spectrum {
         Some(sp) => println!(
             "  graph: connected, weighted Laplacian (w_ab = mean of diag A_ab): lambda_2 = {:.6}, lambda_max = {:.6}",
@@ -56,10 +92,14 @@ pub fn run(args: &CheckArgs) -> Result<(), Failure> {
     for a in &s.agents {
         let (n, m) = a.model.dims();
         println!(
-            "  agent {:<12} {:<11} n = {n}, m = {m}{}",
+            "  agent {:<12} {:<11} n = {n}, m = {m}{}{}",
             a.name,
             a.model.kind(),
-            if a.leader.is_some() { ", leader" } else { "" }
+            if a.leader.is_some() { ", leader" } else { "" },
+            {
+                let (bound, from) = a.torque_bound();
+                format!(", |tau| <= {bound:?} ({from})")
+            }
         );
     }
     for e in &s.edges {

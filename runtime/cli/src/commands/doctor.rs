@@ -4,12 +4,12 @@
 
 use super::Failure;
 use coop_deploy::launch;
-use coop_rt::{CatchUp, LatencyStats, MonotonicClock, PeriodicClock, RtRequest};
-use coop_scenario::{BackendSpec, Scenario};
 use coop_doctor::{
     AgentNeed, Elisa3Station, Host, LatencyFigures, LoopProbe, LoopSpec, Options, ProbeError,
     Probes, RobotNeed, RunNeeds,
 };
+use coop_rt::{CatchUp, LatencyStats, MonotonicClock, PeriodicClock, RtRequest};
+use coop_scenario::{BackendSpec, Scenario};
 use std::path::PathBuf;
 use std::time::Duration;
 

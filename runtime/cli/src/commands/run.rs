@@ -2,7 +2,6 @@
 //! [`coop_deploy`]); and the hidden child commands `coop agent`, `coop netem`, `coop record`.
 
 use super::Failure;
-use anyhow::Context;
 use clap::builder::TypedValueParser as _;
 use coop_deploy::control::{child_signals, Control, Mode};
 use coop_deploy::launch::{self, LaunchOptions, Restart};
@@ -40,16 +39,48 @@ pub struct RunArgs {
     /// SCHED_FIFO priority of the agents, with mlockall (real time; falls back with a warning).
     #[arg(long)]
     pub fifo: Option<i32>,
+    /// Allow a run of up to this many control steps (default 10^7, MAX_STEPS).
+    #[arg(long, value_name = "N")]
+    pub max_steps: Option<u64>,
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
+    /// In a scenario with `[[hosts]]`: run only this host's part (its agents, emulator and
+    /// recorder), meeting the other hosts' launchers over Zenoh. Without it, every host's part
+    /// runs on this machine.
+    #[arg(long, value_name = "NAME")]
+    pub host: Option<String>,
+    /// Across hosts: seconds to wait for the other hosts to come before giving up (default 60).
+    #[arg(long, value_name = "SECONDS", value_parser = parse_timeout)]
+    pub meet_timeout: Option<std::time::Duration>,
+}
+
+fn parse_timeout(s: &str) -> Result<std::time::Duration, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= 3600.0 => {
+            Ok(std::time::Duration::from_secs_f64(v))
+        }
+        _ => Err(format!("{s:?}: seconds, more than 0 and at most 3600")),
+    }
 }
 
 /// Arguments every child process gets from the launcher.
 #[derive(clap::Args, Debug, Clone)]
 pub struct ChildArgs {
+    /// The scenario file the launcher validated (names it in messages; relative paths in it
+    /// start at its folder).
     #[arg(long)]
     pub scenario: PathBuf,
+    /// The launcher's private copy of the bytes it validated, read instead of `--scenario`, so
+    /// that a file changed after the start cannot make a child run another scenario.
+    #[arg(long, requires = "scenario_sha256")]
+    pub scenario_copy: Option<PathBuf>,
+    /// SHA-256 of those bytes (hex); a child refuses a copy that does not match.
+    #[arg(long)]
+    pub scenario_sha256: Option<String>,
+    /// In a run across hosts: the host this process belongs to.
+    #[arg(long)]
+    pub host: Option<String>,
     #[arg(long)]
     pub run_id: String,
     #[arg(long)]
@@ -98,14 +129,44 @@ pub struct RecordArgs {
 
 fn control(c: &ChildArgs) -> Result<Control, Failure> {
     child_signals();
-    let sc = super::load_scenario(&c.scenario, c.method.as_deref(), c.duration)?;
+    // The launcher checked the step count against the bound the user gave it.
+    let sc = match (&c.scenario_copy, &c.scenario_sha256) {
+        (Some(copy), Some(want)) => {
+            let text = super::read_scenario_text(copy)?;
+            let got = coop_deploy::launch::sha256_hex(text.as_bytes());
+            if &got != want {
+                return Err(Failure::BadInput(anyhow::anyhow!(
+                    "{}: its SHA-256 is {got}, the launcher validated {want}; refusing to run another scenario",
+                    copy.display()
+                )));
+            }
+            super::scenario_from_text(
+                &c.scenario,
+                &text,
+                c.method.as_deref(),
+                c.duration,
+                Some(u64::MAX),
+            )?
+        }
+        _ => {
+            super::load_scenario_with(&c.scenario, c.method.as_deref(), c.duration, Some(u64::MAX))?
+        }
+    };
     let run = RunId::new(&c.run_id).map_err(|e| Failure::BadInput(e.into()))?;
     let mode = if c.lockstep {
         Mode::LockStep
     } else {
         Mode::RealTime
     };
-    Ok(Control::new(sc, &run, mode, c.duration))
+    let host = match &c.host {
+        Some(name) => Some(sc.host_index(name).ok_or_else(|| {
+            Failure::BadInput(anyhow::anyhow!(
+                "--host {name}: the scenario declares no such host"
+            ))
+        })?),
+        None => None,
+    };
+    Ok(Control::new(sc, &run, mode, c.duration, host))
 }
 
 pub fn agent(a: AgentArgs) -> Result<(), Failure> {
@@ -124,9 +185,33 @@ pub fn record(a: RecordArgs) -> Result<(), Failure> {
 }
 
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
-    let scenario = super::load_scenario(&args.scenario, args.method.as_deref(), args.duration)?;
+    let text = super::read_scenario_text(&args.scenario)?;
+    let scenario = super::scenario_from_text(
+        &args.scenario,
+        &text,
+        args.method.as_deref(),
+        args.duration,
+        args.max_steps,
+    )?;
+    // What only `coop run` needs (coop check reports it too), as bad input before any process.
+    scenario.check_runnable()?;
+    if scenario.spans_hosts() && args.host.is_none() {
+        let s = super::run_hosts::run_every_host_here(args, &scenario)?;
+        if !args.quiet {
+            print!("{}", s.summary.table());
+            println!(
+                "hosts: {} (all on this machine)",
+                s.run.joined_hosts.join(", ")
+            );
+            if let Some(path) = &args.record {
+                println!("recorded {}", path.display());
+            }
+        }
+        return Ok(());
+    }
     let opts = LaunchOptions {
         scenario_path: args.scenario.clone(),
+        scenario_text: text,
         mode: if args.lockstep {
             Mode::LockStep
         } else {
@@ -139,12 +224,36 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         cpu0: args.pin,
         fifo: args.fifo,
         status: !args.quiet,
+        host: match &args.host {
+            Some(name) => Some(scenario.host_index(name).ok_or_else(|| {
+                Failure::BadInput(anyhow::anyhow!(
+                    "--host {name}: the scenario declares {}",
+                    if scenario.hosts.is_empty() {
+                        "no hosts".to_string()
+                    } else {
+                        format!(
+                            "hosts {}",
+                            scenario
+                                .hosts
+                                .iter()
+                                .map(|h| h.name.as_str())
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        )
+                    }
+                ))
+            })?),
+            None => None,
+        },
+        meet_timeout: args.meet_timeout,
+        child_exe: None,
     };
+    let mut outputs =
+        super::outputs::RunOutputs::check(args.summary.as_deref(), args.record.as_deref())
+            .map_err(|e| Failure::Runtime(anyhow::anyhow!(e)))?;
     let (summary, failure) = launch::run(&scenario, &opts)?;
-    if let (Some(path), Some(s)) = (&args.summary, &summary) {
-        let json = serde_json::to_string_pretty(s).context("serialising the summary")?;
-        std::fs::write(path, json + "\n").with_context(|| format!("writing {}", path.display()))?;
-    }
+    outputs.write_summary(summary.as_ref());
+    let recorded = outputs.recorded().map(|p| p.to_path_buf());
     if !args.quiet {
         if let Some(s) = &summary {
             print!("{}", s.summary.table());
@@ -166,12 +275,28 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
                 );
             }
         }
-        if let Some(path) = &args.record {
+        if let Some(path) = &recorded {
             println!("recorded {}", path.display());
         }
     }
-    match failure {
-        Some(f) => Err(Failure::Runtime(anyhow::anyhow!("run failed: {f}"))),
-        None => Ok(()),
+    if let Some(signal) = coop_deploy::signals::stop_requested() {
+        return Err(Failure::Stopped {
+            signal,
+            message: format!(
+                "run stopped by {}{}",
+                coop_deploy::signals::name(signal),
+                if summary.is_some() {
+                    "; robots stopped, summary and recording written"
+                } else {
+                    "; the recorder did not finish: no summary"
+                }
+            ),
+        });
+    }
+    match (failure, outputs.failures()) {
+        (Some(f), Some(o)) => Err(Failure::Runtime(anyhow::anyhow!("run failed: {f}\n{o}"))),
+        (Some(f), None) => Err(Failure::Runtime(anyhow::anyhow!("run failed: {f}"))),
+        (None, Some(o)) => Err(Failure::Runtime(anyhow::anyhow!(o))),
+        (None, None) => Ok(()),
     }
 }

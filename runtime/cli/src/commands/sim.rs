@@ -1,9 +1,17 @@
 //! `coop sim SCENARIO.toml`: run a scenario in the deterministic single-process simulator.
+//!
+//! Outputs: every output file (`--summary`, `--record`, each figure of `--plot`) is first
+//! created as a partial file beside its target, before the run: a location that cannot be
+//! written fails at once and nothing runs. After the run the summary is written first, then the
+//! recording is finished, then the figures are drawn; each is renamed into place only when
+//! whole, so an existing file of the same name is kept whole or replaced whole. A failed output
+//! does not stop the others; the command then names every file not written and why, and exits 1.
 
 use super::Failure;
 use anyhow::Context;
-use coop_engine::observe::RunObserver;
+use coop_engine::observe::{AgentSample, EdgeSample, ObserverError, RunMeta, RunObserver};
 use coop_engine::{self, SimOptions};
+use coop_output::AtomicFile;
 use coop_plot::PlotRecorder;
 use coop_record::McapRecorder;
 use std::path::PathBuf;
@@ -28,56 +36,179 @@ pub struct SimArgs {
     /// method's gain table.
     #[arg(long)]
     pub method: Option<String>,
+    /// Allow a run of up to this many control steps (default 10^7, MAX_STEPS).
+    #[arg(long, value_name = "N")]
+    pub max_steps: Option<u64>,
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
 }
 
 pub fn run(args: &SimArgs) -> Result<(), Failure> {
-    let scenario = super::load_scenario(&args.scenario, args.method.as_deref(), args.duration)?;
+    let scenario = super::load_scenario_with(
+        &args.scenario,
+        args.method.as_deref(),
+        args.duration,
+        args.max_steps,
+    )?;
     let duration = args.duration.unwrap_or(scenario.duration_s);
-    let mut recorder = match &args.record {
-        Some(path) => Some(
-            McapRecorder::create(path).with_context(|| format!("creating {}", path.display()))?,
-        ),
-        None => None,
-    };
-    let mut plotter = match &args.plot {
-        Some(dir) => {
-            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-            Some(PlotRecorder::new(dir, duration))
-        }
-        None => None,
-    };
+    // Every output file exists (as a partial file) before the run, or nothing runs.
+    let mut unwritable: Vec<String> = Vec::new();
+    let summary_out = args.summary.as_ref().and_then(|path| {
+        AtomicFile::create(path)
+            .map_err(|e| unwritable.push(e.to_string()))
+            .ok()
+    });
+    let mut recorder = args.record.as_ref().and_then(|path| {
+        McapRecorder::create(path)
+            .map(|mut r| {
+                // A failed recording of a repeatable run is removed, not left filling a disk.
+                r.keep_partial_on_failure(false);
+                r
+            })
+            .map_err(|e| unwritable.push(e.to_string()))
+            .ok()
+    });
+    let mut plotter = args.plot.as_ref().and_then(|dir| {
+        let mut p = PlotRecorder::new(dir, duration);
+        p.prepare()
+            .map(|()| p)
+            .map_err(|e| unwritable.push(e.to_string()))
+            .ok()
+    });
+    if !unwritable.is_empty() {
+        return Err(Failure::Runtime(anyhow::anyhow!(
+            "nothing was run, {} output(s) cannot be written:\n  {}",
+            unwritable.len(),
+            unwritable.join("\n  ")
+        )));
+    }
     let mut progress = (!args.quiet).then(|| crate::progress::ProgressObserver::new(duration));
     let mut observers: Vec<&mut dyn RunObserver> = Vec::new();
     if let Some(p) = progress.as_mut() {
         observers.push(p);
     }
-    if let Some(r) = recorder.as_mut() {
+    // The recorder and the plotter are finished here, after the summary, not by the engine.
+    let mut deferred_recorder = recorder.as_mut().map(Deferred);
+    let mut deferred_plotter = plotter.as_mut().map(Deferred);
+    if let Some(r) = deferred_recorder.as_mut() {
         observers.push(r);
     }
-    if let Some(p) = plotter.as_mut() {
+    if let Some(p) = deferred_plotter.as_mut() {
         observers.push(p);
     }
     let options = SimOptions {
         duration_s: args.duration,
     };
-    let summary = coop_engine::run(&scenario, &options, &mut observers).map_err(|e| {
+    if !args.quiet {
+        // The run's size, up front (the loader bounded it).
+        eprintln!(
+            "coop sim: {} control steps of {} s, {} agents",
+            scenario.steps(args.duration),
+            scenario.period_s,
+            scenario.agents.len()
+        );
+    }
+    let result = coop_engine::run(&scenario, &options, &mut observers);
+    drop(observers);
+    // A run an agent stopped still has a summary (of the steps run, saying where and why),
+    // written like any other before the command fails.
+    let (result, stopped) = match result {
+        Err(coop_engine::SimError::Agent {
+            agent,
+            step,
+            t_s,
+            fault,
+            summary: Some(summary),
+        }) => (
+            Ok(*summary),
+            Some(anyhow::anyhow!(
+                "agent {agent} stopped the run at step {step} (t = {t_s:.4} s): {fault}"
+            )),
+        ),
+        other => (other, None),
+    };
+
+    let mut failed: Vec<String> = Vec::new();
+    if let (Ok(summary), Some(out)) = (&result, summary_out) {
+        let json = serde_json::to_string_pretty(summary).context("serialising the summary")?;
+        let mut out = out;
+        if let Err(e) = out
+            .write_bytes(format!("{json}\n").as_bytes())
+            .and_then(|()| out.commit())
+        {
+            failed.push(e.to_string());
+        }
+    }
+    // A run that failed still leaves its recording and figures up to the failure.
+    let recorded = recorder.as_mut().map(|r| match r.finish_file() {
+        Ok(()) => true,
+        Err(coop_record::RecordError::Output(e)) => {
+            failed.push(e.to_string());
+            false
+        }
+        Err(e) => {
+            failed.push(format!("{e} ({} not written)", r.path().display()));
+            false
+        }
+    });
+    let plotted = plotter.as_mut().map(|p| match p.write_figures() {
+        Ok(_) => true,
+        Err(e) => {
+            failed.push(e.to_string());
+            false
+        }
+    });
+    let summary = result.map_err(|e| {
         Failure::Runtime(anyhow::Error::new(e).context(format!("{}", args.scenario.display())))
     })?;
-    if let Some(path) = &args.summary {
-        let json = serde_json::to_string_pretty(&summary).context("serialising the summary")?;
-        std::fs::write(path, json + "\n").with_context(|| format!("writing {}", path.display()))?;
-    }
     if !args.quiet {
         print!("{}", summary.table());
-        if let Some(path) = &args.record {
+        if let (Some(path), Some(true)) = (&args.record, recorded) {
             println!("recorded {}", path.display());
         }
-        if let Some(dir) = &args.plot {
+        if let (Some(dir), Some(true)) = (&args.plot, plotted) {
             println!("figures in {}", dir.display());
         }
     }
-    Ok(())
+    if !failed.is_empty() {
+        let outputs = anyhow::anyhow!(
+            "{} output(s) not written:\n  {}",
+            failed.len(),
+            failed.join("\n  ")
+        );
+        return Err(Failure::Runtime(match stopped {
+            Some(e) => e.context(outputs.to_string()),
+            None => outputs,
+        }));
+    }
+    match stopped {
+        None => Ok(()),
+        Some(e) => Err(Failure::Runtime(e.context(format!(
+            "{}{}",
+            args.scenario.display(),
+            args.summary
+                .as_ref()
+                .map_or(String::new(), |p| format!(" (summary in {})", p.display()))
+        )))),
+    }
+}
+
+/// Passes samples on to an observer but leaves its `finish` to the command, which finishes
+/// outputs in its own order (summary first) and keeps going when one fails.
+struct Deferred<'a, O: RunObserver>(&'a mut O);
+
+impl<O: RunObserver> RunObserver for Deferred<'_, O> {
+    fn start(&mut self, meta: &RunMeta) -> Result<(), ObserverError> {
+        self.0.start(meta)
+    }
+    fn agent(&mut self, index: usize, sample: &AgentSample<'_>) {
+        self.0.agent(index, sample);
+    }
+    fn edge(&mut self, index: usize, sample: &EdgeSample<'_>) {
+        self.0.edge(index, sample);
+    }
+    fn finish(&mut self) -> Result<(), ObserverError> {
+        Ok(())
+    }
 }

@@ -106,8 +106,12 @@ pub enum GenerateError {
     Radius(f64),
     #[error("--duration {0}: must be a positive number of seconds")]
     Duration(f64),
-    #[error("--delay {0}: must be a finite number of seconds >= 0")]
+    #[error("--delay {0}: must be a finite number of seconds in [0, 60] (MAX_DELAY_S)")]
     Delay(f64),
+    /// The loader refuses what was generated (e.g. the network's buffers for this many agents
+    /// at this delay exceed its bound).
+    #[error("the generated scenario is refused: {0}")]
+    Refused(crate::ScenarioError),
     #[error("the random geometric graph with radius {radius_m} m (seed {seed}) has {components} components; raise --radius or change --seed")]
     Disconnected {
         radius_m: f64,
@@ -132,7 +136,7 @@ pub fn generate(spec: &GenerateSpec) -> Result<String, GenerateError> {
         return Err(GenerateError::Duration(spec.duration_s));
     }
     if let Some(d) = spec.delay_s {
-        if !(d.is_finite() && d >= 0.0) {
+        if !(d.is_finite() && (0.0..=crate::limits::MAX_DELAY_S).contains(&d)) {
             return Err(GenerateError::Delay(d));
         }
     }
@@ -154,7 +158,11 @@ pub fn generate(spec: &GenerateSpec) -> Result<String, GenerateError> {
         }
         Formation::None => vec![[0.0, 0.0]; n],
     };
-    Ok(write_toml(spec, &layout, &targets))
+    let text = write_toml(spec, &layout, &targets);
+    // What is written loads: the same checks and bounds as `coop check` (the network's buffers
+    // for N agents at --delay, the steps of --duration).
+    crate::parse("generated", &text, "generated").map_err(GenerateError::Refused)?;
+    Ok(text)
 }
 
 fn topology_name(t: Topology) -> &'static str {

@@ -1,36 +1,17 @@
-//! Planar N-link arm in the vertical plane with a base position (paper Section 6; N = 3 there).
+//! The planar arm's terms by the generic path: every point of interest (a centre of mass or the
+//! tip) is `P = base + sum_j c_j e(gamma_j)` with `e(a) = (cos a, sin a)` and fixed weights `c_j`,
+//! and every term is assembled from the Jacobians of those points, `M = sum_k m_k Jv_k^T Jv_k +
+//! I_k Jw_k^T Jw_k` (Section 6, erratum 8: the right factor is not transposed).
 //!
-//! Joint angles are relative, `gamma_k = q_1 + ... + q_k` is the absolute angle of link k measured
-//! from +x, gravity acts along -y. Each link is a rod of length `l_k`, mass `m_k` and inertia `I_k`
-//! about its centre of mass at mid-link. The end effector `z` is the tip of the last link.
-//!
-//! Every point of interest (a centre of mass or the tip) is `P = base + sum_j c_j e(gamma_j)`
-//! with `e(a) = (cos a, sin a)` and fixed weights `c_j`; all kinematic derivatives follow from that
-//! one form (see [`ChainPoint`]). The inertia matrix is `M = W^T M_w W` with `w` the stacked
-//! centres of mass and link angles (Section 6, erratum 8: the right factor is not transposed).
+//! [`PlanarArm`] evaluates the same terms in closed form (`closed_form.rs`); this path is kept
+//! as the independent reference the closed form is tested against.
 
+use super::PlanarArm;
 use crate::model::{Matrix, MechanicalModel, Vector};
 
-/// Physical parameters of one link.
+/// A [`PlanarArm`] whose terms come from the generic chain-point path (slower; for tests).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Link {
-    /// Length (m).
-    pub length: f64,
-    /// Mass (kg).
-    pub mass: f64,
-    /// Moment of inertia about the centre of mass (kg m^2).
-    pub inertia: f64,
-}
-
-/// Planar arm with `N` revolute joints.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PlanarArm<const N: usize> {
-    pub links: [Link; N],
-    /// Position of the first joint in the plane (m).
-    pub base: [f64; 2],
-    /// Gravitational acceleration (m/s^2), acting along -y.
-    pub gravity: f64,
-}
+pub struct GenericPlanarArm<const N: usize>(pub PlanarArm<N>);
 
 /// A point fixed on the chain: `P(q) = base + sum_j c_j e(gamma_j)`.
 struct ChainPoint<const N: usize> {
@@ -103,30 +84,21 @@ impl<const N: usize> ChainPoint<N> {
     }
 }
 
-impl<const N: usize> PlanarArm<N> {
-    /// Arm with identical links (Section 6: l = 0.5 m, m = 2 kg, I = 0.05 kg m^2).
-    pub fn uniform(link: Link, base: [f64; 2], gravity: f64) -> Self {
-        Self {
-            links: [link; N],
-            base,
-            gravity,
-        }
-    }
-
+impl<const N: usize> GenericPlanarArm<N> {
     /// Centre of mass of link k.
     fn centre_of_mass(&self, k: usize) -> ChainPoint<N> {
         let mut c = [0.0; N];
         for (j, cj) in c.iter_mut().enumerate().take(k) {
-            *cj = self.links[j].length;
+            *cj = self.0.links[j].length;
         }
-        c[k] = 0.5 * self.links[k].length;
+        c[k] = 0.5 * self.0.links[k].length;
         ChainPoint { c }
     }
 
     fn tip(&self) -> ChainPoint<N> {
         let mut c = [0.0; N];
         for (j, cj) in c.iter_mut().enumerate() {
-            *cj = self.links[j].length;
+            *cj = self.0.links[j].length;
         }
         ChainPoint { c }
     }
@@ -136,10 +108,10 @@ impl<const N: usize> PlanarArm<N> {
         let mut m = Matrix::<N, N>::zeros();
         for k in 0..N {
             let jv = self.centre_of_mass(k).jacobian(a);
-            m += jv.transpose() * jv * self.links[k].mass;
+            m += jv.transpose() * jv * self.0.links[k].mass;
             for i in 0..=k {
                 for j in 0..=k {
-                    m[(i, j)] += self.links[k].inertia;
+                    m[(i, j)] += self.0.links[k].inertia;
                 }
             }
         }
@@ -147,9 +119,9 @@ impl<const N: usize> PlanarArm<N> {
     }
 }
 
-impl<const N: usize> MechanicalModel<N, N, 2> for PlanarArm<N> {
+impl<const N: usize> MechanicalModel<N, N, 2> for GenericPlanarArm<N> {
     fn kind(&self) -> &'static str {
-        "planar-arm"
+        "planar-arm-generic"
     }
 
     fn mass_matrix(&self, q: &Vector<N>) -> Matrix<N, N> {
@@ -164,7 +136,7 @@ impl<const N: usize> MechanicalModel<N, N, 2> for PlanarArm<N> {
             let point = self.centre_of_mass(k);
             let (jv, jvd) = (point.jacobian(&a), point.jacobian_dot(&a));
             let sym = jvd.transpose() * jv;
-            md += (sym + sym.transpose()) * self.links[k].mass;
+            md += (sym + sym.transpose()) * self.0.links[k].mass;
         }
         md
     }
@@ -177,7 +149,7 @@ impl<const N: usize> MechanicalModel<N, N, 2> for PlanarArm<N> {
             let point = self.centre_of_mass(k);
             let v = point.jacobian(&a) * q_dot;
             let dv = point.velocity_partials(&a);
-            g -= dv.transpose() * v * self.links[k].mass;
+            g -= dv.transpose() * v * self.0.links[k].mass;
         }
         g
     }
@@ -186,8 +158,8 @@ impl<const N: usize> MechanicalModel<N, N, 2> for PlanarArm<N> {
         let a = Angles::new(q, &Vector::zeros());
         (0..N)
             .map(|k| {
-                let y = self.base[1] + self.centre_of_mass(k).position(&a)[1];
-                self.gravity * self.links[k].mass * y
+                let y = self.0.base[1] + self.centre_of_mass(k).position(&a)[1];
+                self.0.gravity * self.0.links[k].mass * y
             })
             .sum()
     }
@@ -197,7 +169,7 @@ impl<const N: usize> MechanicalModel<N, N, 2> for PlanarArm<N> {
         let mut g = Vector::<N>::zeros();
         for k in 0..N {
             let jv = self.centre_of_mass(k).jacobian(&a);
-            g += jv.row(1).transpose() * (self.gravity * self.links[k].mass);
+            g += jv.row(1).transpose() * (self.0.gravity * self.0.links[k].mass);
         }
         g
     }
@@ -208,7 +180,7 @@ impl<const N: usize> MechanicalModel<N, N, 2> for PlanarArm<N> {
 
     fn end_effector(&self, q: &Vector<N>) -> Vector<2> {
         let p = self.tip().position(&Angles::new(q, &Vector::zeros()));
-        Vector::<2>::new(self.base[0] + p[0], self.base[1] + p[1])
+        Vector::<2>::new(self.0.base[0] + p[0], self.0.base[1] + p[1])
     }
 
     fn jacobian(&self, q: &Vector<N>) -> Matrix<2, N> {
@@ -217,24 +189,5 @@ impl<const N: usize> MechanicalModel<N, N, 2> for PlanarArm<N> {
 
     fn jacobian_dot(&self, q: &Vector<N>, q_dot: &Vector<N>) -> Matrix<2, N> {
         self.tip().jacobian_dot(&Angles::new(q, q_dot))
-    }
-
-    fn outline(&self, q: &Vector<N>, out: &mut [[f64; 2]]) -> usize {
-        // Base, then each joint after it, ending at the tip.
-        let a = Angles::new(q, &Vector::zeros());
-        let mut p = self.base;
-        let mut written = 0;
-        for k in 0..=N {
-            if written == out.len() {
-                break;
-            }
-            out[written] = p;
-            written += 1;
-            if k < N {
-                p[0] += self.links[k].length * a.cos[k];
-                p[1] += self.links[k].length * a.sin[k];
-            }
-        }
-        written
     }
 }
