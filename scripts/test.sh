@@ -28,8 +28,17 @@ if ! command -v cyclictest >/dev/null 2>&1 && [ "$(id -u)" = 0 ] && command -v a
     || echo "test.sh: rt-tests not installed; coop bench jitter runs without cyclictest" >&2
 fi
 
+# The tests across hosts make network namespaces; as root they must run (not skip).
+if [ "$(id -u)" = 0 ]; then export CI="${CI:-1}"; fi
+
 # The tests start target/debug/coop as real processes: build it (and everything) first.
 cargo build --workspace --all-targets
-realtime='binary(deploy_guide) | binary(doctor_cli) | binary(doctor_emulators) | binary(fci_pylibfranka) | binary(run_realtime) | binary(run_hardware) | binary(run_faults) | binary(elisa3_station) | binary(rt_periodic)'
-cargo nextest run --workspace --no-fail-fast -E "not ($realtime)"
-cargo nextest run --workspace --no-fail-fast -E "$realtime" --test-threads 1
+# The FCI exchange tests (coop's client against the emulator, 1 kHz UDP in one process) are
+# real-time tests too: in the parallel pass they compete for the two cores and miss deadlines.
+realtime='binary(panda_example) | binary(deploy_guide) | binary(doctor_cli) | binary(doctor_emulators) | binary(fci_pylibfranka) | binary(franka_gripper) | binary(run_realtime) | binary(run_hardware) | binary(run_faults) | binary(run_signals) | binary(run_hosts) | binary(elisa3_station) | binary(rt_periodic)'
+realtime="$realtime | binary(/^franka_(backend|client_emulator|client_modes|contact|emulator_hardening|motion_generators|no_alloc)$/)"
+# Every pass runs even when an earlier one failed, so one run shows every failure.
+failed=0
+cargo nextest run --workspace --no-fail-fast -E "not ($realtime)" || failed=1
+cargo nextest run --workspace --no-fail-fast -E "$realtime" --test-threads 1 || failed=1
+exit "$failed"

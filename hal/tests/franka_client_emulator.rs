@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use coop_hal::franka::emulator::{spawn, EmulatorConfig, VersionPolicy, READY_POSE};
 use coop_hal::franka::{ConnectOptions, FrankaError, ProtocolVersion, Robot, Torques};
-use franka_support::{hold_torque, options, TestArm};
+use franka_support::{hold_torque, options, TestArm, MIN_SUCCESS_RATE};
 
 fn tolerance(version: ProtocolVersion) -> f64 {
     match version {
@@ -35,6 +35,7 @@ fn hold_for(robot: &mut Robot, cycles: u64) -> coop_hal::franka::ControlSummary 
 fn client_holds_pose_over_v5_and_v10() {
     let emulator = spawn(EmulatorConfig::loopback(0), TestArm::default()).unwrap();
     for version in [ProtocolVersion::V5, ProtocolVersion::V10] {
+        assert!(emulator.wait_free(std::time::Duration::from_secs(2)));
         let mut robot = Robot::connect_with(emulator.local_addr(), version, options()).unwrap();
         assert_eq!(robot.server_version(), version.number());
         let s = robot.read_once().unwrap();
@@ -63,7 +64,7 @@ fn client_holds_pose_over_v5_and_v10() {
     for s in &report.sessions {
         assert!(s.reflexes.is_empty(), "{:?}", s.reflexes);
         assert_eq!(s.motions_finished, 1);
-        assert!(s.success_rate >= 0.95, "success rate {}", s.success_rate);
+        assert!(s.success_rate >= MIN_SUCCESS_RATE, "success rate {}", s.success_rate);
     }
 }
 

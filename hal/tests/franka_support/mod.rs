@@ -8,6 +8,13 @@ use coop_hal::franka::emulator::FlangePose;
 use coop_hal::franka::realtime::RealtimeConfig;
 use coop_hal::franka::ConnectOptions;
 
+/// The least share of commands a test session must get to the robot on time. A success rate
+/// measures the machine, not the code: on this shared 2-core VM a thread sleeping to 1 ms
+/// absolute deadlines wakes a median 163 us late and ~5 % of wake-ups more than 1 ms late, so a
+/// test asks only that most commands arrive and nothing aborts. `coop bench` and libfranka's
+/// `communication_test` report the rate itself.
+pub const MIN_SUCCESS_RATE: f64 = 0.75;
+
 #[derive(Clone, Debug)]
 pub struct TestArm {
     pub d: [f64; 7],
