@@ -21,7 +21,7 @@ use anyhow::{anyhow, Context};
 use coop_engine::agent::MAX_N;
 use coop_engine::node::Node;
 use coop_hal::ClockSource;
-use coop_rt::{CatchUp, Clock, MonotonicClock, PeriodicClock, RtRequest};
+use coop_rt::{CatchUp, Clock, MonotonicClock, PeriodicClock, RtRequest, VirtualClock};
 use coop_scenario::BackendSpec;
 use coop_transport::{Receiver, Sender, TransportNode};
 use std::time::Duration;
@@ -54,7 +54,12 @@ impl EndTransport {
     }
 }
 
-pub struct AgentProcess {
+/// One agent's process state. `C` is the clock that stamps the step's stages and its packets:
+/// `CLOCK_MONOTONIC` in real time; in lock-step a virtual clock that stays at 0, since virtual
+/// time is the step index and nothing is timed. The clock is the only difference in `step`; the
+/// pacing (ticks from the launcher, or absolute sleeps on the grid) lives in [`run`].
+pub struct AgentProcess<C: Clock = MonotonicClock> {
+    clock: C,
     node: Node,
     name: String,
     ts: f64,
@@ -68,7 +73,6 @@ pub struct AgentProcess {
     transport: Vec<EndTransport>,
     /// Per end: how long after the start its first packet can take (ns).
     first_packet_ns: Vec<u64>,
-    realtime: bool,
     timing: TimingOut,
     error: Option<anyhow::Error>,
     /// Real time: where each step and each read packet's trip went (ns).
@@ -77,8 +81,15 @@ pub struct AgentProcess {
     next_k: u64,
 }
 
-impl AgentProcess {
-    pub fn new(ctl: &Control, node_t: &TransportNode, index: usize) -> anyhow::Result<Self> {
+impl<C: Clock> AgentProcess<C> {
+    /// Sets up agent `index` of the run `ctl` on the transport node `node_t`, stamping with
+    /// `clock`.
+    pub fn new(
+        ctl: &Control,
+        node_t: &TransportNode,
+        index: usize,
+        clock: C,
+    ) -> anyhow::Result<Self> {
         let sc = &ctl.scenario;
         let mut agent = super::robot::agent(sc, index)?;
         if ctl.mode == Mode::LockStep && sc.agents[index].backend != BackendSpec::Sim {
@@ -127,6 +138,7 @@ impl AgentProcess {
             .map_err(|f| anyhow!("agent {}: {f}", sc.agents[index].name))?;
         let ends = node.ends.len();
         Ok(Self {
+            clock,
             node,
             name,
             ts: sc.period_s,
@@ -138,7 +150,6 @@ impl AgentProcess {
             last_rx_ns: vec![0; ends],
             transport: vec![EndTransport::default(); ends],
             first_packet_ns,
-            realtime: ctl.mode == Mode::RealTime,
             timing: TimingOut::default(),
             error: None,
             stages: AgentStages::new((sc.period_s * 1e9).round() as u64),
@@ -146,13 +157,9 @@ impl AgentProcess {
         })
     }
 
-    /// `CLOCK_MONOTONIC` in real time, 0 in lock-step (which times nothing).
+    /// The injected clock's time (ns): `CLOCK_MONOTONIC` in real time, 0 in lock-step.
     fn stamp(&self) -> u64 {
-        if self.realtime {
-            MonotonicClock::read()
-        } else {
-            0
-        }
+        self.clock.now()
     }
 
     /// Step `k`: exactly the simulator's order for one node. RT-safe: no allocation.
@@ -177,9 +184,7 @@ impl AgentProcess {
                 self.transport[j].received(w.release_seq);
                 self.node.receive(edge, &w.packet);
                 self.last_rx_ns[j] = now_ns;
-                if self.realtime {
-                    self.stages.record_packet(&w, MonotonicClock::read(), k);
-                }
+                self.stages.record_packet(&w, self.clock.now(), k);
             }
         }
         let t2 = self.stamp();
@@ -187,20 +192,18 @@ impl AgentProcess {
         let tx = &self.tx;
         let error = &mut self.error;
         let transport = &mut self.transport;
-        let realtime = self.realtime;
+        let clock = &self.clock;
         let mut publish_ns = 0u64;
         let mut j = 0;
         self.node.exchange(k, t, |end, tick, packet| {
             sample.end[j] = EndOut::new(end.edge as u32, end.slot as u32, tick, &end.counters());
             sample.end[j].rx_dropped = transport[j].rx_dropped;
             if let Some(p) = packet {
-                let sent_ns = MonotonicClock::read();
+                let sent_ns = clock.now();
                 if let Err(e) = tx[j].send(WireWave::sent(*p, sent_ns)) {
                     error.get_or_insert(e.into());
                 }
-                if realtime {
-                    publish_ns += MonotonicClock::read().saturating_sub(sent_ns);
-                }
+                publish_ns += clock.now().saturating_sub(sent_ns);
             }
             j += 1;
         });
@@ -235,10 +238,9 @@ impl AgentProcess {
         o.storage_j = s.storage_j;
         o.leader_potential_j = self.node.leader_potential_j;
         o.outline = s.outline;
-        if self.realtime {
-            for (j, last) in self.last_rx_ns.iter().enumerate() {
-                o.end[j].silent = u32::from(now_ns.saturating_sub(*last) > SILENCE_NS);
-            }
+        // In lock-step `now_ns` is 0 and no end is ever silent.
+        for (j, last) in self.last_rx_ns.iter().enumerate() {
+            o.end[j].silent = u32::from(now_ns.saturating_sub(*last) > SILENCE_NS);
         }
         o.last = u32::from(k >= self.steps);
         o.timing = self.timing;
@@ -247,17 +249,15 @@ impl AgentProcess {
         if k < self.steps {
             self.node.agent.advance(self.ts);
         }
-        if self.realtime {
-            let t6 = MonotonicClock::read();
-            let s = &self.stages;
-            s.state_read.record(t1 - t0);
-            s.receive.record(t2 - t1);
-            s.control.record((t3 - t2).saturating_sub(publish_ns));
-            s.publish.record(publish_ns);
-            s.command.record(t4 - t3);
-            s.output.record(t5 - t4);
-            s.plant.record(t6 - t5);
-        }
+        let t6 = self.stamp();
+        let s = &self.stages;
+        s.state_read.record(t1 - t0);
+        s.receive.record(t2 - t1);
+        s.control.record((t3 - t2).saturating_sub(publish_ns));
+        s.publish.record(publish_ns);
+        s.command.record(t4 - t3);
+        s.output.record(t5 - t4);
+        s.plant.record(t6 - t5);
         Ok(())
     }
 }
@@ -276,190 +276,218 @@ pub fn run(
         .map(|a| a.name.clone())
         .ok_or_else(|| anyhow!("--index {index}: no such agent"))?;
     let node_t = TransportNode::named(&agent_process(&name)).create()?;
+    match ctl.mode {
+        // Virtual time is the step index: a clock that never moves, ticks from the launcher.
+        Mode::LockStep => serve(
+            &ctl,
+            &node_t,
+            index,
+            &name,
+            VirtualClock::free_running(0),
+            |me, port| lock_step(me, port),
+        ),
+        Mode::RealTime => serve(&ctl, &node_t, index, &name, MonotonicClock, |me, port| {
+            real_time(me, port, cpu, fifo)
+        }),
+    }
+}
+
+/// Sets agent `index` up with `clock`, says ready, runs `pace` until it returns, and on every way
+/// out brings the robot to a safe stop (a simulated one holds still).
+fn serve<C: Clock>(
+    ctl: &Control,
+    node_t: &TransportNode,
+    index: usize,
+    name: &str,
+    clock: C,
+    pace: impl FnOnce(&mut AgentProcess<C>, &super::control::Port) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
     let mut me =
-        AgentProcess::new(&ctl, &node_t, index).with_context(|| format!("agent {name}"))?;
-    let port = ctl.port(&node_t, &agent_process(&name), index as u32)?;
+        AgentProcess::new(ctl, node_t, index, clock).with_context(|| format!("agent {name}"))?;
+    let port = ctl.port(node_t, &agent_process(name), index as u32)?;
     port.ack(Phase::Ready, 0)?;
-    let result = drive(&ctl, &mut me, &port, cpu, fifo);
-    // Every way out brings the robot to a safe stop (a simulated one holds still).
+    let result = pace(&mut me, &port);
     let stopped = me.node.agent.stop();
     result?;
     stopped.map_err(|f| anyhow!("agent {name}: stopping the robot: {f}"))
 }
 
-/// The agent's loop until the launcher says stop (or a step fails).
-fn drive(
-    ctl: &Control,
-    me: &mut AgentProcess,
+/// Lock-step pacing: one step per tick of the launcher, until it says stop.
+fn lock_step<C: Clock>(
+    me: &mut AgentProcess<C>,
+    port: &super::control::Port,
+) -> anyhow::Result<()> {
+    loop {
+        match port.next_tick()? {
+            (Phase::Agents, k) => {
+                me.step(k, 0)?;
+                port.ack(Phase::Agents, k)?;
+            }
+            (Phase::Stop, _) => return Ok(()),
+            _ => {}
+        }
+    }
+}
+
+/// Real-time pacing: absolute sleeps on the agent's own grid from the shared start (or the
+/// robot's state stream, for a Panda), until the last step or the launcher's stop.
+fn real_time(
+    me: &mut AgentProcess<MonotonicClock>,
     port: &super::control::Port,
     cpu: Option<usize>,
     fifo: Option<i32>,
 ) -> anyhow::Result<()> {
-    match ctl.mode {
-        Mode::LockStep => loop {
-            match port.next_tick()? {
-                (Phase::Agents, k) => {
-                    me.step(k, 0)?;
-                    port.ack(Phase::Agents, k)?;
-                }
-                (Phase::Stop, _) => return Ok(()),
-                _ => {}
+    let start = loop {
+        match port.next_tick()? {
+            (Phase::Start, start) => break start,
+            (Phase::Stop, _) => return Ok(()),
+            _ => {}
+        }
+    };
+    let _rt = coop_rt::apply(&RtRequest {
+        cpu,
+        fifo_priority: fifo,
+        lock_memory: fifo.is_some(),
+        ..RtRequest::default()
+    });
+    // The Panda's 1 kHz stream paces its loop (its read waits for the next state);
+    // every other agent sleeps to its own grid.
+    let paced_by_robot = matches!(me.node.agent.clock(), ClockSource::Backend { .. });
+    // The agent's own period: `every` control periods (an Elisa-3 at 100 Hz sleeps
+    // 10 ms); its steps are the control steps k = every * k_own.
+    let every = me.node.every;
+    let period_ns = (me.ts * every as f64 * 1e9).round() as u64;
+    // A process (re)started after the shared start joins the grid at the next point:
+    // a restarted agent rejoins with a fresh plant at the run's current step.
+    let now = MonotonicClock::read();
+    let k0 = if now > start {
+        (now - start) / period_ns + 1
+    } else {
+        0
+    };
+    me.next_k = k0 * every;
+    let mut clock = PeriodicClock::starting_at(
+        MonotonicClock,
+        Duration::from_nanos(period_ns),
+        CatchUp::Skip,
+        start + k0 * period_ns - period_ns,
+    );
+    for j in 0..me.last_rx_ns.len() {
+        me.last_rx_ns[j] = start.max(now) + me.first_packet_ns[j];
+    }
+    // Power the robot (a simulated one is already running) only now, just before the
+    // first step: a robot's watchdog counts from here (the Elisa-3 station's 50 ms,
+    // the Panda's missed-command limit), and the set-up above may take that long.
+    if !paced_by_robot {
+        MonotonicClock.sleep_until((start + k0 * period_ns).saturating_sub(period_ns));
+    }
+    me.node
+        .agent
+        .start()
+        .map_err(|f| anyhow!("agent {}: {f}", me.name))?;
+    let stall_ns = STALL_NS.max(10 * period_ns);
+    let mut robot_cycles = 0u64;
+    let mut robot_skipped = 0u64;
+    let mut last_k_own: Option<u64> = None;
+    let mut last_woke = MonotonicClock::read();
+    loop {
+        let tick = if paced_by_robot {
+            // Latency here is the cycle's lateness against the robot's period.
+            let woke = MonotonicClock::read();
+            let deadline = last_woke + period_ns;
+            last_woke = woke;
+            robot_cycles += 1;
+            coop_rt::Tick {
+                index: robot_cycles,
+                deadline: deadline.min(woke),
+                woke,
+                latency_ns: woke.saturating_sub(deadline),
+                skipped_after: 0,
             }
-        },
-        Mode::RealTime => {
-            let start = loop {
-                match port.next_tick()? {
-                    (Phase::Start, start) => break start,
-                    (Phase::Stop, _) => return Ok(()),
-                    _ => {}
-                }
-            };
-            let _rt = coop_rt::apply(&RtRequest {
-                cpu,
-                fifo_priority: fifo,
-                lock_memory: fifo.is_some(),
-                ..RtRequest::default()
-            });
-            // The Panda's 1 kHz stream paces its loop (its read waits for the next state);
-            // every other agent sleeps to its own grid.
-            let paced_by_robot = matches!(me.node.agent.clock(), ClockSource::Backend { .. });
-            // The agent's own period: `every` control periods (an Elisa-3 at 100 Hz sleeps
-            // 10 ms); its steps are the control steps k = every * k_own.
-            let every = me.node.every;
-            let period_ns = (me.ts * every as f64 * 1e9).round() as u64;
-            // A process (re)started after the shared start joins the grid at the next point:
-            // a restarted agent rejoins with a fresh plant at the run's current step.
-            let now = MonotonicClock::read();
-            let k0 = if now > start {
-                (now - start) / period_ns + 1
-            } else {
-                0
-            };
-            me.next_k = k0 * every;
-            let mut clock = PeriodicClock::starting_at(
-                MonotonicClock,
-                Duration::from_nanos(period_ns),
-                CatchUp::Skip,
-                start + k0 * period_ns - period_ns,
-            );
-            for j in 0..me.last_rx_ns.len() {
-                me.last_rx_ns[j] = start.max(now) + me.first_packet_ns[j];
-            }
-            // Power the robot (a simulated one is already running) only now, just before the
-            // first step: a robot's watchdog counts from here (the Elisa-3 station's 50 ms,
-            // the Panda's missed-command limit), and the set-up above may take that long.
-            if !paced_by_robot {
-                MonotonicClock.sleep_until((start + k0 * period_ns).saturating_sub(period_ns));
-            }
-            me.node
-                .agent
-                .start()
-                .map_err(|f| anyhow!("agent {}: {f}", me.name))?;
-            let stall_ns = STALL_NS.max(10 * period_ns);
-            let mut robot_cycles = 0u64;
-            let mut robot_skipped = 0u64;
-            let mut last_k_own: Option<u64> = None;
-            let mut last_woke = MonotonicClock::read();
-            loop {
-                let tick = if paced_by_robot {
-                    // Latency here is the cycle's lateness against the robot's period.
-                    let woke = MonotonicClock::read();
-                    let deadline = last_woke + period_ns;
-                    last_woke = woke;
-                    robot_cycles += 1;
-                    coop_rt::Tick {
-                        index: robot_cycles,
-                        deadline: deadline.min(woke),
-                        woke,
-                        latency_ns: woke.saturating_sub(deadline),
-                        skipped_after: 0,
-                    }
-                } else {
-                    clock.wait()
-                };
-                let k_own = if paced_by_robot {
-                    // The robot's clock paces the loop, this host's clock places it on the
-                    // grid: a slow start (the FCI handshake takes a few hundred ms) or a robot
-                    // clock that runs slow never leaves this agent's steps behind the others'
-                    // (the recorder and the other ends see its packets at their grid times).
-                    let on_grid = (tick.woke.saturating_sub(start) + period_ns / 2) / period_ns;
-                    let k_own = match last_k_own {
-                        Some(prev) => {
-                            let k_own = on_grid.max(prev + 1);
-                            robot_skipped += k_own - prev - 1;
-                            k_own
-                        }
-                        None => on_grid.max(k0),
-                    };
-                    last_k_own = Some(k_own);
+        } else {
+            clock.wait()
+        };
+        let k_own = if paced_by_robot {
+            // The robot's clock paces the loop, this host's clock places it on the
+            // grid: a slow start (the FCI handshake takes a few hundred ms) or a robot
+            // clock that runs slow never leaves this agent's steps behind the others'
+            // (the recorder and the other ends see its packets at their grid times).
+            let on_grid = (tick.woke.saturating_sub(start) + period_ns / 2) / period_ns;
+            let k_own = match last_k_own {
+                Some(prev) => {
+                    let k_own = on_grid.max(prev + 1);
+                    robot_skipped += k_own - prev - 1;
                     k_own
-                } else {
-                    k0 + tick.index - 1
-                };
-                let k = (k_own * every).min(me.steps);
-                me.stages.wake.record(tick.latency_ns);
-                me.timing.cycles += 1;
-                me.timing.wake_latency_ns = tick.latency_ns;
-                me.timing.skipped = clock.counters().skipped + robot_skipped;
-                if k >= me.steps {
-                    let w = me.stages.wake.snapshot().summary();
-                    let c = me.stages.step.snapshot().summary();
-                    me.timing.wake_q_ns = [
-                        w.p50_ns,
-                        w.p90_ns,
-                        w.p99_ns,
-                        w.p99_9_ns,
-                        w.p99_99_ns,
-                        w.max_ns,
-                    ];
-                    me.timing.compute_q_ns = [c.p50_ns, c.p99_ns, c.max_ns];
-                    let h = me.stages.netem_to_agent.snapshot().summary();
-                    me.timing.hop_rx_q_ns = [h.p50_ns, h.p99_ns, h.max_ns];
                 }
-                me.step(k, tick.woke)?;
-                let done = MonotonicClock.now();
-                let used = done.saturating_sub(tick.deadline);
-                me.timing.compute_ns = done.saturating_sub(tick.woke);
-                me.stages.step.record(me.timing.compute_ns);
-                // Paced by the robot, the step includes the wait for its next state; a miss is
-                // then a cycle that began more than a period late (a robot sample went by).
-                let missed = if paced_by_robot {
-                    tick.latency_ns > period_ns
-                } else {
-                    used > period_ns
-                };
-                if missed {
-                    me.timing.deadline_misses += 1;
-                }
-                // A cycle that began far too late: the process was stopped (SIGSTOP, a
-                // debugger, a frozen cgroup) or starved. The recorder reports it as an event.
-                if tick.latency_ns >= stall_ns {
-                    me.timing.stalls += 1;
-                    me.timing.last_stall_k = k;
-                    me.timing.last_stall_ns = tick.latency_ns;
-                }
-                if k >= me.steps {
-                    break;
-                }
-                // Stopped early (Ctrl-C, SIGTERM of the launcher or of this process): leave
-                // the loop; `run` brings the robot to a safe stop.
-                if let Some((Phase::Stop, _)) = port.try_tick()? {
-                    return Ok(());
-                }
-            }
-            if let Some(dir) = timing::timing_dir() {
-                let t = &me.timing;
-                let report = me
-                    .stages
-                    .report(&me.name, period_ns, t.deadline_misses, t.skipped);
-                timing::write_report(&dir, &timing::agent_file(&me.name), &report)?;
-            }
-            port.ack(Phase::Done, me.steps)?;
-            loop {
-                if let (Phase::Stop, _) = port.next_tick()? {
-                    return Ok(());
-                }
-            }
+                None => on_grid.max(k0),
+            };
+            last_k_own = Some(k_own);
+            k_own
+        } else {
+            k0 + tick.index - 1
+        };
+        let k = (k_own * every).min(me.steps);
+        me.stages.wake.record(tick.latency_ns);
+        me.timing.cycles += 1;
+        me.timing.wake_latency_ns = tick.latency_ns;
+        me.timing.skipped = clock.counters().skipped + robot_skipped;
+        if k >= me.steps {
+            let w = me.stages.wake.snapshot().summary();
+            let c = me.stages.step.snapshot().summary();
+            me.timing.wake_q_ns = [
+                w.p50_ns,
+                w.p90_ns,
+                w.p99_ns,
+                w.p99_9_ns,
+                w.p99_99_ns,
+                w.max_ns,
+            ];
+            me.timing.compute_q_ns = [c.p50_ns, c.p99_ns, c.max_ns];
+            let h = me.stages.netem_to_agent.snapshot().summary();
+            me.timing.hop_rx_q_ns = [h.p50_ns, h.p99_ns, h.max_ns];
+        }
+        me.step(k, tick.woke)?;
+        let done = MonotonicClock.now();
+        let used = done.saturating_sub(tick.deadline);
+        me.timing.compute_ns = done.saturating_sub(tick.woke);
+        me.stages.step.record(me.timing.compute_ns);
+        // Paced by the robot, the step includes the wait for its next state; a miss is
+        // then a cycle that began more than a period late (a robot sample went by).
+        let missed = if paced_by_robot {
+            tick.latency_ns > period_ns
+        } else {
+            used > period_ns
+        };
+        if missed {
+            me.timing.deadline_misses += 1;
+        }
+        // A cycle that began far too late: the process was stopped (SIGSTOP, a
+        // debugger, a frozen cgroup) or starved. The recorder reports it as an event.
+        if tick.latency_ns >= stall_ns {
+            me.timing.stalls += 1;
+            me.timing.last_stall_k = k;
+            me.timing.last_stall_ns = tick.latency_ns;
+        }
+        if k >= me.steps {
+            break;
+        }
+        // Stopped early (Ctrl-C, SIGTERM of the launcher or of this process): leave
+        // the loop; `run` brings the robot to a safe stop.
+        if let Some((Phase::Stop, _)) = port.try_tick()? {
+            return Ok(());
+        }
+    }
+    if let Some(dir) = timing::timing_dir() {
+        let t = &me.timing;
+        let report = me
+            .stages
+            .report(&me.name, period_ns, t.deadline_misses, t.skipped);
+        timing::write_report(&dir, &timing::agent_file(&me.name), &report)?;
+    }
+    port.ack(Phase::Done, me.steps)?;
+    loop {
+        if let (Phase::Stop, _) = port.next_tick()? {
+            return Ok(());
         }
     }
 }
