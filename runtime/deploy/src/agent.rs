@@ -284,7 +284,7 @@ pub fn run(
             index,
             &name,
             VirtualClock::free_running(0),
-            |me, port| lock_step(me, port),
+            lock_step,
         ),
         Mode::RealTime => serve(&ctl, &node_t, index, &name, MonotonicClock, |me, port| {
             real_time(me, port, cpu, fifo)
