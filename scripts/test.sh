@@ -10,10 +10,10 @@
 # - cyclictest (Debian rt-tests), for `coop bench jitter`'s side-by-side comparison, when this
 #   user may install Debian packages.
 #
-# Two passes: first everything that does not keep real time, in parallel; then the tests that
+# Three passes: first everything that does not keep real time, in parallel; then the tests that
 # keep real time (1 kHz FCI exchange with the real libfranka, real-time agent processes, fault
 # injection, the radio watchdog) one at a time, so that on a 2-core machine they do not compete
-# with each other for the CPU.
+# with each other for the CPU; last the doctests of the public entry points.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -41,4 +41,6 @@ realtime="$realtime | binary(/^franka_(backend|client_emulator|client_modes|cont
 failed=0
 cargo nextest run --workspace --no-fail-fast -E "not ($realtime)" || failed=1
 cargo nextest run --workspace --no-fail-fast -E "$realtime" --test-threads 1 || failed=1
+# The examples in the API docs (nextest does not run doctests).
+cargo test --workspace --doc || failed=1
 exit "$failed"
