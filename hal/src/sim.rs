@@ -11,6 +11,14 @@
 //! stands for would. For a robot that compensates gravity itself (the Panda's FCI: `tau_J_d`
 //! excludes `g(q)`), the limits apply to `tau - dV/dq`, the part the controller commands, and the
 //! rate limit starts from zero at activation as libfranka's does from the state's `tau_J_d`.
+//!
+//! Watchdog: like the robots it stands for, the simulated robot does not drive on under a stale
+//! command. Once one command has been held for [`SimulatedBackend::watchdog_s`] (20 command
+//! periods, at least 50 ms) its brakes hold it (momenta zero, configuration kept) until the next
+//! command releases them, as the Elisa-3 station's 50 ms watchdog stops the motors until the
+//! next command. In `coop sim` and lock-step every command is held for exactly one period, so
+//! the watchdog never engages there; in real time it catches a stopped or starved controller
+//! process, which without it would find its arm wherever 0.8 s of a held torque had thrown it.
 
 use coop_agents::plant::{rk4, PlantState};
 use coop_agents::{MechanicalModel, Vector};
@@ -20,6 +28,11 @@ use crate::backend::{
 };
 
 const NAME: &str = "sim";
+
+/// The watchdog engages after this many command periods without a command...
+const WATCHDOG_PERIODS: f64 = 20.0;
+/// ...and never sooner than this (s): the stall limit of the agent processes.
+const WATCHDOG_MIN_S: f64 = 0.05;
 
 /// Limits on the commanded input, per input coordinate.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -53,6 +66,12 @@ where
     last_commanded: Vector<M>,
     /// Periods in which a limit changed the command.
     limited_steps: u64,
+    /// How long the current command has been held (s).
+    held_s: f64,
+    /// The brakes hold the robot: the current command is older than the watchdog allows.
+    braked: bool,
+    /// Times the watchdog engaged the brakes.
+    watchdog_brakes: u64,
 }
 
 impl<const N: usize, const M: usize, const L: usize, Mo> SimulatedBackend<N, M, L, Mo>
@@ -77,7 +96,21 @@ where
             },
             last_commanded: Vector::zeros(),
             limited_steps: 0,
+            held_s: 0.0,
+            braked: false,
+            watchdog_brakes: 0,
         }
+    }
+
+    /// How long a command may be held before the brakes engage (s): 20 command periods, and
+    /// at least 50 ms.
+    pub fn watchdog_s(&self) -> f64 {
+        (WATCHDOG_PERIODS * self.period_s).max(WATCHDOG_MIN_S)
+    }
+
+    /// Times the watchdog engaged the brakes (the controller went silent).
+    pub fn watchdog_brakes(&self) -> u64 {
+        self.watchdog_brakes
     }
 
     /// The same robot with the command limited as `limits` says.
@@ -178,6 +211,8 @@ where
         }
         self.lifecycle = Lifecycle::Active;
         self.last_commanded = Vector::zeros();
+        self.held_s = 0.0;
+        self.braked = false;
         self.read()
     }
 
@@ -208,14 +243,29 @@ where
             });
         }
         self.applied.tau = self.limit(&command.tau);
+        // A fresh command releases the watchdog's brakes.
+        self.held_s = 0.0;
+        self.braked = false;
         Ok(())
     }
 
-    /// Integrates eq. 1a over `dt_s` with the held input. Stopped or Error: the brakes hold
-    /// the robot (momenta zero, configuration kept). RT-safe.
+    /// Integrates eq. 1a over `dt_s` with the held input. Stopped or Error, or the command held
+    /// longer than the watchdog allows: the brakes hold the robot (momenta zero, configuration
+    /// kept). RT-safe.
     fn advance(&mut self, dt_s: f64) {
         match self.lifecycle {
             Lifecycle::Active => {
+                self.held_s += dt_s;
+                // A small tolerance: a command held for exactly its period is never stale.
+                if self.held_s > self.watchdog_s() * (1.0 + 1e-9) {
+                    if !self.braked {
+                        self.braked = true;
+                        self.watchdog_brakes += 1;
+                    }
+                    self.state.p = Vector::zeros();
+                    self.t_s += dt_s;
+                    return;
+                }
                 self.state = rk4(
                     &self.model,
                     &self.state,
@@ -257,5 +307,7 @@ where
         self.lifecycle = Lifecycle::Unconfigured;
         self.applied.tau = Vector::zeros();
         self.last_commanded = Vector::zeros();
+        self.held_s = 0.0;
+        self.braked = false;
     }
 }

@@ -189,3 +189,69 @@ fn non_finite_command_is_refused_and_the_robot_stops() {
     assert_eq!(s.q, q);
     assert!(s.q_dot.iter().all(|v| v.is_finite()));
 }
+
+#[test]
+fn a_stale_command_engages_the_brakes_until_the_next_one() {
+    let model = arm();
+    let mut b = backend();
+    b.configure().unwrap();
+    b.activate().unwrap();
+    // 1 ms commands: the watchdog's limit is 50 ms (20 periods would be only 20 ms).
+    assert!((b.watchdog_s() - 0.05).abs() < 1e-15);
+    let tau = Vector::<2>::new(0.0, 0.0);
+    b.write(&JointCommand { tau }).unwrap();
+    // Held for up to the limit, the robot moves on as the core integrator says...
+    let mut x = *b.plant();
+    for _ in 0..50 {
+        b.advance(TS);
+        x = rk4(&model, &x, &tau, TS, 2);
+    }
+    assert_eq!(b.plant().q, x.q);
+    assert_eq!(b.watchdog_brakes(), 0);
+    assert_ne!(b.read().unwrap().q_dot, Vector::<2>::zeros());
+    // ...one period more and the brakes hold it where it is, however long the silence lasts.
+    b.advance(TS);
+    let held = b.read().unwrap();
+    assert_eq!(held.q, x.q);
+    assert_eq!(held.q_dot, Vector::<2>::zeros());
+    for _ in 0..800 {
+        b.advance(TS);
+    }
+    assert_eq!(b.read().unwrap().q, x.q);
+    assert_eq!(b.watchdog_brakes(), 1);
+    assert_eq!(b.lifecycle(), Lifecycle::Active);
+    // The next command releases them: the arm falls under gravity again.
+    b.write(&JointCommand { tau }).unwrap();
+    b.advance(TS);
+    assert_ne!(b.read().unwrap().q, x.q);
+    assert_eq!(b.watchdog_brakes(), 1);
+}
+
+#[test]
+fn a_slow_robot_s_watchdog_waits_twenty_of_its_periods() {
+    // A 100 Hz robot whose commands are each held over ten 1 ms advances, as an Elisa-3 at
+    // 100 Hz is in a 1 kHz run: never braked on time; 20 periods (200 ms) of silence brake it.
+    let mut b = SimulatedBackend::new(
+        arm(),
+        Vector::<2>::new(0.3, -0.4),
+        Vector::<2>::zeros(),
+        0.01,
+        2,
+    );
+    assert!((b.watchdog_s() - 0.2).abs() < 1e-15);
+    b.configure().unwrap();
+    b.activate().unwrap();
+    let tau = Vector::<2>::zeros();
+    for _ in 0..100 {
+        b.write(&JointCommand { tau }).unwrap();
+        for _ in 0..10 {
+            b.advance(TS);
+        }
+    }
+    assert_eq!(b.watchdog_brakes(), 0);
+    for _ in 0..201 {
+        b.advance(TS);
+    }
+    assert_eq!(b.watchdog_brakes(), 1);
+    assert_eq!(b.read().unwrap().q_dot, Vector::<2>::zeros());
+}

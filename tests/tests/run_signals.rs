@@ -189,10 +189,10 @@ fn a_stopped_and_continued_launcher_carries_on() {
 
 #[test]
 fn a_stopped_and_continued_agent_carries_on_and_is_an_event() {
-    // Open: a stall of 0.8 s or more makes the r-PBC law of the stopped arm ask beyond its input
-    // bound when it continues; the agent then stops itself safely and the run fails naming it.
-    #[allow(clippy::single_element_loop)] // longer stalls go here once they carry on (open)
-    for (tag, ms) in [("agent-short", 300)] {
+    // While the process is stopped its simulated arm's watchdog holds it on its brakes (after
+    // 50 ms without a command), so the law finds it where it left it; without the watchdog a
+    // stop of 0.8 s or more let the held torque throw the arm and the law asked beyond its bound.
+    for (tag, ms) in [("agent-short", 300), ("agent-long", 1500)] {
         let (s, _mcap) = pause(tag, Some(&["agent", "1"]), Duration::from_millis(ms));
         let ev = events(&s);
         assert!(
@@ -207,6 +207,10 @@ fn a_stopped_and_continued_agent_carries_on_and_is_an_event() {
             .unwrap()
             .clone();
         assert!(b["stalls"].as_u64().unwrap() >= 1, "{b}");
+        println!(
+            "{tag}: arm_b max |tau| {} N m, final edge error {} m",
+            s["agents"][1]["max_abs_tau"], s["edges"][0]["error_final_m"]
+        );
         // Its peer heard nothing for longer than the silence limit, and then packets again.
         assert!(
             ev.iter()
