@@ -15,15 +15,15 @@
 //! exactly as in `coop sim` (bit-identical).
 
 use super::control::{Control, Mode};
+use super::error::DeployError;
 use super::timing::{self, AgentStages};
 use super::wire::{agent_process, AgentOut, EndOut, Phase, TimingOut, WireWave};
-use anyhow::{anyhow, Context};
 use coop_engine::agent::MAX_N;
 use coop_engine::node::Node;
 use coop_hal::ClockSource;
 use coop_rt::{CatchUp, Clock, MonotonicClock, PeriodicClock, RtRequest, VirtualClock};
 use coop_scenario::BackendSpec;
-use coop_transport::{Receiver, Sender, TransportNode};
+use coop_transport::{Receiver, Sender, TransportError, TransportNode};
 use std::time::Duration;
 
 /// No packet for this long on an end: the peer or the emulator is treated as silent (ns). The
@@ -74,7 +74,7 @@ pub struct AgentProcess<C: Clock = MonotonicClock> {
     /// Per end: how long after the start its first packet can take (ns).
     first_packet_ns: Vec<u64>,
     timing: TimingOut,
-    error: Option<anyhow::Error>,
+    error: Option<TransportError>,
     /// Real time: where each step and each read packet's trip went (ns).
     stages: AgentStages,
     /// The step the plant is at (it advanced through every step before it).
@@ -83,36 +83,47 @@ pub struct AgentProcess<C: Clock = MonotonicClock> {
 
 impl<C: Clock> AgentProcess<C> {
     /// Sets up agent `index` of the run `ctl` on the transport node `node_t`, stamping with
-    /// `clock`.
+    /// `clock`. An error names the agent.
     pub fn new(
         ctl: &Control,
         node_t: &TransportNode,
         index: usize,
         clock: C,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, DeployError> {
+        let name = match ctl.scenario.agents.get(index) {
+            Some(a) => a.name.clone(),
+            None => return Err(DeployError::NoSuchAgent { index }),
+        };
+        Self::set_up(ctl, node_t, index, clock, name.clone()).map_err(|e| e.in_agent(&name))
+    }
+
+    fn set_up(
+        ctl: &Control,
+        node_t: &TransportNode,
+        index: usize,
+        clock: C,
+        name: String,
+    ) -> Result<Self, DeployError> {
         let sc = &ctl.scenario;
         let mut agent = super::robot::agent(sc, index)?;
         if ctl.mode == Mode::LockStep && sc.agents[index].backend != BackendSpec::Sim {
-            return Err(anyhow!(
-                "lock-step runs on virtual time; agent {} drives a real robot ({}): run it in real time",
-                sc.agents[index].name,
-                sc.agents[index].backend.kind()
-            ));
+            return Err(DeployError::LockStepOnRobot {
+                agent: name,
+                backend: sc.agents[index].backend.kind(),
+            });
         }
         // Connected and reading state, not powered: the robot moves from the shared start on.
         agent
             .configure()
-            .map_err(|f| anyhow!("agent {}: {f}", sc.agents[index].name))?;
+            .map_err(|fault| DeployError::fault(&name, fault))?;
         let mut node = Node::new(index, agent, sc)?;
         if node.ends.len() > super::wire::MAX_ENDS {
-            return Err(anyhow!(
-                "agent {} is on {} edges; an agent process carries at most {}",
-                sc.agents[index].name,
-                node.ends.len(),
-                super::wire::MAX_ENDS
-            ));
+            return Err(DeployError::TooManyEnds {
+                agent: name,
+                ends: node.ends.len(),
+                max: super::wire::MAX_ENDS,
+            });
         }
-        let name = sc.agents[index].name.clone();
         let svc = &ctl.services;
         let mut tx = Vec::new();
         let mut rx = Vec::new();
@@ -135,7 +146,7 @@ impl<C: Clock> AgentProcess<C> {
             .collect();
         // The simulator measures once before its loop; so do we.
         node.measure(0)
-            .map_err(|f| anyhow!("agent {}: {f}", sc.agents[index].name))?;
+            .map_err(|fault| DeployError::fault(&name, fault))?;
         let ends = node.ends.len();
         Ok(Self {
             clock,
@@ -162,8 +173,13 @@ impl<C: Clock> AgentProcess<C> {
         self.clock.now()
     }
 
+    /// `fault` of this agent's law or robot, naming the agent.
+    fn fault(&self, fault: coop_engine::agent::AgentFault) -> DeployError {
+        DeployError::fault(&self.name, fault)
+    }
+
     /// Step `k`: exactly the simulator's order for one node. RT-safe: no allocation.
-    pub fn step(&mut self, k: u64, now_ns: u64) -> anyhow::Result<()> {
+    pub fn step(&mut self, k: u64, now_ns: u64) -> Result<(), DeployError> {
         let t = k as f64 * self.ts;
         // Real time after skipped grid points: the plant moved on meanwhile with the held input
         // (zero-order hold), as a physical one would. Never in lock-step (no gaps).
@@ -173,9 +189,7 @@ impl<C: Clock> AgentProcess<C> {
         }
         self.next_k = k + 1;
         let t0 = self.stamp();
-        self.node
-            .measure(k)
-            .map_err(|fault| anyhow!("agent {}: {fault}", self.name))?;
+        self.node.measure(k).map_err(|fault| self.fault(fault))?;
         let z_edge = self.node.agent.z();
         let t1 = self.stamp();
         for (j, rx) in self.rx.iter().enumerate() {
@@ -201,19 +215,17 @@ impl<C: Clock> AgentProcess<C> {
             if let Some(p) = packet {
                 let sent_ns = clock.now();
                 if let Err(e) = tx[j].send(WireWave::sent(*p, sent_ns)) {
-                    error.get_or_insert(e.into());
+                    error.get_or_insert(e);
                 }
                 publish_ns += clock.now().saturating_sub(sent_ns);
             }
             j += 1;
         });
         if let Some(e) = self.error.take() {
-            return Err(e);
+            return Err(e.into());
         }
         let t3 = self.stamp();
-        self.node
-            .command(k, t)
-            .map_err(|fault| anyhow!("agent {}: {fault}", self.name))?;
+        self.node.command(k, t).map_err(|fault| self.fault(fault))?;
         let t4 = self.stamp();
         // Path length, max |tau| and the rest of the summary's bookkeeping: the recorder's
         // coop_engine::stats::RunStats, from these samples.
@@ -268,14 +280,16 @@ pub fn run(
     index: usize,
     cpu: Option<usize>,
     fifo: Option<i32>,
-) -> anyhow::Result<()> {
+) -> Result<(), DeployError> {
     let name = ctl
         .scenario
         .agents
         .get(index)
         .map(|a| a.name.clone())
-        .ok_or_else(|| anyhow!("--index {index}: no such agent"))?;
-    let node_t = TransportNode::named(&agent_process(&name)).create()?;
+        .ok_or(DeployError::NoSuchAgent { index })?;
+    let node_t = TransportNode::named(&agent_process(&name))
+        .create()
+        .map_err(|e| DeployError::from(e).in_agent(&name))?;
     match ctl.mode {
         // Virtual time is the step index: a clock that never moves, ticks from the launcher.
         Mode::LockStep => serve(
@@ -300,23 +314,28 @@ fn serve<C: Clock>(
     index: usize,
     name: &str,
     clock: C,
-    pace: impl FnOnce(&mut AgentProcess<C>, &super::control::Port) -> anyhow::Result<()>,
-) -> anyhow::Result<()> {
-    let mut me =
-        AgentProcess::new(ctl, node_t, index, clock).with_context(|| format!("agent {name}"))?;
-    let port = ctl.port(node_t, &agent_process(name), index as u32)?;
-    port.ack(Phase::Ready, 0)?;
+    pace: impl FnOnce(&mut AgentProcess<C>, &super::control::Port) -> Result<(), DeployError>,
+) -> Result<(), DeployError> {
+    let mut me = AgentProcess::new(ctl, node_t, index, clock)?;
+    let port = ctl
+        .port(node_t, &agent_process(name), index as u32)
+        .map_err(|e| DeployError::from(e).in_agent(name))?;
+    port.ack(Phase::Ready, 0)
+        .map_err(|e| DeployError::from(e).in_agent(name))?;
     let result = pace(&mut me, &port);
     let stopped = me.node.agent.stop();
     result?;
-    stopped.map_err(|f| anyhow!("agent {name}: stopping the robot: {f}"))
+    stopped.map_err(|fault| DeployError::Stopping {
+        agent: name.to_string(),
+        fault: Box::new(fault),
+    })
 }
 
 /// Lock-step pacing: one step per tick of the launcher, until it says stop.
 fn lock_step<C: Clock>(
     me: &mut AgentProcess<C>,
     port: &super::control::Port,
-) -> anyhow::Result<()> {
+) -> Result<(), DeployError> {
     loop {
         match port.next_tick()? {
             (Phase::Agents, k) => {
@@ -336,7 +355,7 @@ fn real_time(
     port: &super::control::Port,
     cpu: Option<usize>,
     fifo: Option<i32>,
-) -> anyhow::Result<()> {
+) -> Result<(), DeployError> {
     let start = loop {
         match port.next_tick()? {
             (Phase::Start, start) => break start,
@@ -381,10 +400,7 @@ fn real_time(
     if !paced_by_robot {
         MonotonicClock.sleep_until((start + k0 * period_ns).saturating_sub(period_ns));
     }
-    me.node
-        .agent
-        .start()
-        .map_err(|f| anyhow!("agent {}: {f}", me.name))?;
+    me.node.agent.start().map_err(|fault| me.fault(fault))?;
     let stall_ns = STALL_NS.max(10 * period_ns);
     let mut robot_cycles = 0u64;
     let mut robot_skipped = 0u64;

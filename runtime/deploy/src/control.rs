@@ -1,10 +1,10 @@
 //! What every child process of a run shares: the scenario, the run's services, the mode, and its
 //! control port (ticks from the launcher, acks back).
 
+use super::error::DeployError;
 use super::wire::{Ack, Phase, Services, Tick};
-use anyhow::anyhow;
 use coop_scenario::Scenario;
-use coop_transport::{Receiver, RunId, Sender, TransportNode, Waiter};
+use coop_transport::{Receiver, RunId, Sender, TransportError, TransportNode, Waiter};
 use std::time::{Duration, Instant};
 
 /// Lock-step (virtual time, the launcher's ticks) or real time (each process at its period).
@@ -61,7 +61,12 @@ impl Control {
     }
 
     /// This process's control port; `process` names its wake-up, `who` its acks.
-    pub fn port(&self, node: &TransportNode, process: &str, who: u32) -> anyhow::Result<Port> {
+    pub fn port(
+        &self,
+        node: &TransportNode,
+        process: &str,
+        who: u32,
+    ) -> Result<Port, TransportError> {
         Ok(Port {
             ticks: self.services.tick_receiver(node)?,
             acks: self.services.ack_sender(node)?,
@@ -80,7 +85,7 @@ pub struct Port {
 }
 
 impl Port {
-    pub fn ack(&self, phase: Phase, k: u64) -> anyhow::Result<()> {
+    pub fn ack(&self, phase: Phase, k: u64) -> Result<(), TransportError> {
         self.acks.send(Ack {
             who: self.who,
             phase: phase as u32,
@@ -91,10 +96,10 @@ impl Port {
 
     /// A tick if one is waiting; else [`Phase::Stop`] when this process was asked to stop
     /// by a signal ([`super::signals`]).
-    pub fn try_tick(&self) -> anyhow::Result<Option<(Phase, u64)>> {
+    pub fn try_tick(&self) -> Result<Option<(Phase, u64)>, DeployError> {
         match self.ticks.try_receive()? {
             Some(t) => Ok(Some((
-                Phase::from_u32(t.phase).ok_or_else(|| anyhow!("bad tick phase {}", t.phase))?,
+                Phase::from_u32(t.phase).ok_or(DeployError::BadTickPhase { phase: t.phase })?,
                 t.k,
             ))),
             None if super::signals::stop_requested().is_some() => Ok(Some((Phase::Stop, 0))),
@@ -105,17 +110,16 @@ impl Port {
     /// Sleeps on the wake-up until the next tick; an error after [`LAUNCHER_SILENCE`]. A stop
     /// request of this process (SIGTERM, SIGHUP: [`super::signals`]) reads as [`Phase::Stop`],
     /// so every loop that waits for ticks ends the way a stop from the launcher ends it.
-    pub fn next_tick(&self) -> anyhow::Result<(Phase, u64)> {
+    pub fn next_tick(&self) -> Result<(Phase, u64), DeployError> {
         let since = Instant::now();
         loop {
             if let Some(t) = self.try_tick()? {
                 return Ok(t);
             }
             if since.elapsed() > LAUNCHER_SILENCE {
-                return Err(anyhow!(
-                    "no tick from the launcher for {} s; giving up",
-                    LAUNCHER_SILENCE.as_secs()
-                ));
+                return Err(DeployError::LauncherSilent {
+                    secs: LAUNCHER_SILENCE.as_secs(),
+                });
             }
             self.waiter.wait(Duration::from_millis(100))?;
         }

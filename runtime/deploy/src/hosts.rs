@@ -21,7 +21,7 @@
 //! ephemeral port and connects to the host's launcher (and the scenario's connect endpoints);
 //! Zenoh's gossip then connects it to the other hosts' sessions.
 
-use anyhow::Context;
+use super::error::DeployError;
 use coop_scenario::{HostSpec, Scenario};
 use coop_transport::zenoh::{TlsFiles, ZenohEndpoints, ZenohNode, DEFAULT_LEASE_MS};
 use coop_transport::RunId;
@@ -88,11 +88,13 @@ pub fn emulator_endpoints(host: &HostSpec) -> ZenohEndpoints {
 }
 
 /// The Zenoh node of host `host`'s emulator (or recorder: the same endpoints) for `run`.
-pub fn emulator_node(sc: &Scenario, host: usize, run: &RunId) -> anyhow::Result<ZenohNode> {
-    let h = sc
-        .hosts
-        .get(host)
-        .with_context(|| format!("host index {host}: the scenario has {}", sc.hosts.len()))?;
-    ZenohNode::open(&emulator_endpoints(h), run)
-        .with_context(|| format!("host {}: the emulator's Zenoh session", h.name))
+pub fn emulator_node(sc: &Scenario, host: usize, run: &RunId) -> Result<ZenohNode, DeployError> {
+    let h = sc.hosts.get(host).ok_or(DeployError::NoSuchHost {
+        host,
+        hosts: sc.hosts.len(),
+    })?;
+    ZenohNode::open(&emulator_endpoints(h), run).map_err(|source| DeployError::EmulatorSession {
+        host: h.name.clone(),
+        source,
+    })
 }

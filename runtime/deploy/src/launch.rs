@@ -4,17 +4,19 @@
 //! on Ctrl-C, or when one fails, saying which and why.
 
 use super::control::Mode;
+use super::error::{with_causes, DeployError};
 use super::record::RecorderReport;
 use super::signals;
 use super::wire::{agent_process, Ack, Phase, Services, Tick, LAUNCHER, NETEM, RECORDER};
-use anyhow::{anyhow, Context};
 use coop_rt::MonotonicClock;
 use coop_scenario::Scenario;
-use coop_transport::{Receiver, Ringer, RunId, Sender, TransportNode, Waiter};
+use coop_transport::{Receiver, Ringer, RunId, Sender, TransportError, TransportNode, Waiter};
 use std::collections::BTreeSet;
-use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
+
+mod error;
+pub use error::{describe, LaunchError};
 use std::time::{Duration, Instant};
 
 /// What to do when an agent or the emulator dies.
@@ -131,26 +133,22 @@ struct Launcher {
     start: Instant,
     events: Vec<ProcessEvent>,
     failure: Option<String>,
+    /// The first child that died (its name, pid and status): the failure a run stops with.
+    death: Option<(String, u32, ExitStatus)>,
     node: TransportNode,
 }
 
-fn describe(status: ExitStatus) -> String {
-    match (status.code(), status.signal()) {
-        (Some(c), _) => format!("exited with code {c}"),
-        (_, Some(9)) => "killed by signal 9 (SIGKILL)".to_string(),
-        (_, Some(s)) => format!("killed by signal {s}"),
-        _ => format!("{status}"),
-    }
-}
-
 impl Launcher {
-    fn spawn(&mut self, i: usize) -> anyhow::Result<()> {
+    fn spawn(&mut self, i: usize) -> Result<(), LaunchError> {
         let p = &mut self.procs[i];
         let child = Command::new(&self.exe)
             .args(&p.args)
             .stdin(Stdio::null())
             .spawn()
-            .with_context(|| format!("starting {}", p.name))?;
+            .map_err(|source| LaunchError::Spawn {
+                process: p.name.clone(),
+                source,
+            })?;
         p.child = Some(child);
         Ok(())
     }
@@ -167,13 +165,22 @@ impl Launcher {
 
     /// Checks every child; reports deaths, restarts by policy. Returns whether an essential
     /// process died (the run cannot go on).
-    fn supervise(&mut self) -> anyhow::Result<bool> {
+    fn supervise(&mut self) -> Result<bool, LaunchError> {
         let mut fatal = false;
         for i in 0..self.procs.len() {
             let Some(child) = self.procs[i].child.as_mut() else {
                 continue;
             };
-            if let Some(status) = child.try_wait()? {
+            let exited = match child.try_wait() {
+                Ok(exited) => exited,
+                Err(source) => {
+                    return Err(LaunchError::Watch {
+                        process: self.procs[i].name.clone(),
+                        source,
+                    })
+                }
+            };
+            if let Some(status) = exited {
                 let pid = child.id();
                 self.procs[i].child = None;
                 let name = self.procs[i].name.clone();
@@ -181,6 +188,9 @@ impl Launcher {
                 let essential = self.procs[i].essential;
                 self.event(&name, what.clone());
                 self.node.cleanup_dead_nodes();
+                if self.death.is_none() {
+                    self.death = Some((name.clone(), pid, status));
+                }
                 if essential {
                     self.failure.get_or_insert(format!("{name} {what}"));
                     fatal = true;
@@ -195,7 +205,18 @@ impl Launcher {
         Ok(fatal)
     }
 
-    fn send(&mut self, phase: Phase, k: u64) -> anyhow::Result<()> {
+    /// The first child's death as the run's error, if one died.
+    fn died(&self) -> Option<LaunchError> {
+        self.death
+            .clone()
+            .map(|(process, pid, status)| LaunchError::ChildExited {
+                process,
+                pid,
+                status,
+            })
+    }
+
+    fn send(&mut self, phase: Phase, k: u64) -> Result<(), TransportError> {
         self.ticks.send(Tick {
             k,
             phase: phase as u32,
@@ -214,7 +235,7 @@ impl Launcher {
         k: u64,
         who: &[u32],
         timeout: Duration,
-    ) -> anyhow::Result<()> {
+    ) -> Result<(), DeployError> {
         let mut missing: BTreeSet<u32> = who.iter().copied().collect();
         let since = Instant::now();
         while !missing.is_empty() {
@@ -227,18 +248,23 @@ impl Launcher {
                 break;
             }
             if let Some(sig) = signals::stop_requested() {
-                return Err(anyhow!("stopped by {}", signals::name(sig)));
+                return Err(LaunchError::Stopped {
+                    signal: signals::name(sig),
+                }
+                .into());
             }
             if since.elapsed() > timeout {
                 let names: Vec<_> = missing
                     .iter()
                     .map(|w| self.procs[*w as usize].name.clone())
                     .collect();
-                return Err(anyhow!(
-                    "{} did not answer {phase:?} for step {k} within {} ms",
-                    names.join(", "),
-                    timeout.as_millis()
-                ));
+                return Err(LaunchError::NoAnswer {
+                    processes: names,
+                    phase,
+                    k,
+                    ms: timeout.as_millis(),
+                }
+                .into());
             }
             // A stop signal interrupts the wait: the loop then sees the request.
             let _ = self.waiter.wait(Duration::from_millis(20));
@@ -246,7 +272,9 @@ impl Launcher {
                 if phase == Phase::Done {
                     continue;
                 }
-                return Err(anyhow!("{}", self.failure.clone().unwrap_or_default()));
+                if let Some(death) = self.died() {
+                    return Err(death.into());
+                }
             }
         }
         Ok(())
@@ -323,7 +351,7 @@ impl Launcher {
 pub fn run(
     scenario: &Scenario,
     opts: &LaunchOptions,
-) -> anyhow::Result<(Option<RunSummary>, Option<String>)> {
+) -> Result<(Option<RunSummary>, Option<String>), DeployError> {
     signals::install_launcher();
     let sha = sha256_hex(opts.scenario_text.as_bytes());
     // Across hosts the launchers first meet (and agree on the run id) over Zenoh.
@@ -354,9 +382,11 @@ pub fn run(
     let n = scenario.agents.len();
     // Across hosts each host's shared memory is its own (as in every child's `Control`).
     let local_run = match opts.host {
-        Some(h) => run
-            .on_host(h)
-            .with_context(|| format!("run id {run} on host {h}"))?,
+        Some(h) => run.on_host(h).map_err(|source| LaunchError::RunOnHost {
+            run: run.to_string(),
+            host: h,
+            source,
+        })?,
         None => run.clone(),
     };
     let services = Services::new(&local_run, n);
@@ -385,13 +415,13 @@ pub fn run(
     let private = tempfile::Builder::new()
         .prefix(&format!("coop-{run}-"))
         .tempdir()
-        .context("creating the run's private folder")?;
+        .map_err(LaunchError::PrivateFolder)?;
     let tmp = private.path().to_path_buf();
     let report_path = tmp.join("recorder.json");
     let netem_stats = tmp.join("netem.json");
     let copy = tmp.join("scenario.toml");
     std::fs::write(&copy, opts.scenario_text.as_bytes())
-        .with_context(|| format!("writing {}", copy.display()))?;
+        .map_err(|e| DeployError::file("writing", &copy, e))?;
     let scen = opts.scenario_path.display().to_string();
     let mut common = vec![
         "--scenario".to_string(),
@@ -476,7 +506,7 @@ pub fn run(
     let mut l = Launcher {
         exe: match &opts.child_exe {
             Some(exe) => exe.clone(),
-            None => std::env::current_exe().context("finding the coop binary")?,
+            None => std::env::current_exe().map_err(LaunchError::CurrentExe)?,
         },
         procs,
         ticks,
@@ -486,6 +516,7 @@ pub fn run(
         start: Instant::now(),
         events: Vec::new(),
         failure: None,
+        death: None,
         node,
     };
     if opts.mode == Mode::LockStep {
@@ -508,7 +539,7 @@ pub fn run(
         let d = opts.duration_s.unwrap_or(scenario.duration_s);
         (d / scenario.period_s).round() as u64
     };
-    let body = (|| -> anyhow::Result<()> {
+    let body = (|| -> Result<(), DeployError> {
         l.wait_acks(Phase::Ready, 0, &everyone, Duration::from_secs(20))?;
         l.start = Instant::now();
         let started = format!(
@@ -521,7 +552,7 @@ pub fn run(
             Mode::LockStep => {
                 let t = Duration::from_secs(5);
                 // One phase on this host: tick its processes, wait for their acks.
-                let local = |l: &mut Launcher, phase: Phase, k: u64| -> anyhow::Result<()> {
+                let local = |l: &mut Launcher, phase: Phase, k: u64| -> Result<(), DeployError> {
                     let who: &[u32] = match phase {
                         Phase::Netem => &[netem],
                         Phase::Agents => &agents,
@@ -598,17 +629,22 @@ pub fn run(
                         break;
                     }
                     if let Some(sig) = signals::stop_requested() {
-                        return Err(anyhow!("stopped by {}", signals::name(sig)));
+                        return Err(LaunchError::Stopped {
+                            signal: signals::name(sig),
+                        }
+                        .into());
                     }
                     if since.elapsed() > limit {
-                        return Err(anyhow!(
-                            "agents did not finish within {} s",
-                            limit.as_secs()
-                        ));
+                        return Err(LaunchError::NotFinished {
+                            secs: limit.as_secs(),
+                        }
+                        .into());
                     }
                     let _ = l.waiter.wait(Duration::from_millis(10));
                     if l.supervise()? {
-                        return Err(anyhow!("{}", l.failure.clone().unwrap_or_default()));
+                        if let Some(death) = l.died() {
+                            return Err(death.into());
+                        }
                     }
                     if let Some(h) = across.as_mut() {
                         for what in h.presence() {
@@ -640,7 +676,7 @@ pub fn run(
         Ok(())
     })();
     if let Err(e) = &body {
-        let msg = format!("{e:#}");
+        let msg = with_causes(e);
         if let Some(sig) = signals::stop_requested() {
             l.event(
                 "launcher",
@@ -657,8 +693,12 @@ pub fn run(
     let summary = match finished {
         Some(()) => {
             let text = std::fs::read(&report_path)
-                .with_context(|| format!("reading {}", report_path.display()))?;
-            let rep: RecorderReport = serde_json::from_slice(&text)?;
+                .map_err(|e| DeployError::file("reading", &report_path, e))?;
+            let rep: RecorderReport =
+                serde_json::from_slice(&text).map_err(|source| DeployError::Json {
+                    what: format!("the recorder's report {}", report_path.display()),
+                    source,
+                })?;
             let hop = read_json(&netem_stats);
             let mut summary = rep.summary;
             summary.wall_time_s = wall;

@@ -20,6 +20,7 @@
 
 pub mod agent;
 pub mod control;
+pub mod error;
 pub mod hosts;
 pub mod join;
 pub mod launch;
@@ -34,3 +35,5 @@ pub mod status;
 pub mod timing;
 
 pub mod wire;
+
+pub use error::DeployError;

@@ -22,6 +22,7 @@
 //! time (see [`super::timing`]).
 
 use super::control::{Control, Mode};
+use super::error::DeployError;
 use super::release::ReleaseSchedule;
 use super::timing::{self, NetemStats};
 use super::wire::{Phase, WireWave, NETEM};
@@ -30,8 +31,8 @@ use coop_network::{Link, WavePacket};
 use coop_rt::{MonotonicClock, RtRequest};
 use coop_transport::zenoh::ArrivalSignal;
 use coop_transport::{
-    PacketReceiver, PacketSender, Receiver, Sender, TransportNode, Waiter, ZenohPacketReceiver,
-    ZenohPacketSender,
+    PacketReceiver, PacketSender, Receiver, Sender, TransportError, TransportNode, Waiter,
+    ZenohPacketReceiver, ZenohPacketSender,
 };
 
 /// Longest sleep with nothing due: the stop tick also rings, this only bounds a lost ring.
@@ -132,7 +133,7 @@ impl ForwardLink {
 
     /// Sends on whatever the agent published. Stamps of this host's clock are cleared: the
     /// other host cannot compare them with its own (its statistics use only its own clock).
-    fn forward(&mut self) -> anyhow::Result<()> {
+    fn forward(&mut self) -> Result<(), TransportError> {
         while let Some(mut w) = self.tx.try_receive()? {
             w.sent_ns = 0;
             w.netem_in_ns = 0;
@@ -226,12 +227,12 @@ fn publish(
     rx: &Sender<WireWave>,
     released: &mut u64,
     mut w: WireWave,
-    error: &mut Option<anyhow::Error>,
+    error: &mut Option<TransportError>,
 ) {
     w.release_seq = *released;
     *released += 1;
     if let Err(e) = rx.send(w) {
-        error.get_or_insert(e.into());
+        error.get_or_insert(e);
     }
 }
 
@@ -271,7 +272,7 @@ impl Emulator {
 
     /// Offers what every link's source has; a link from another host is waited for until its
     /// sender closed step `k` (lock-step), at most [`REMOTE_STEP_TIMEOUT`].
-    fn offer_step(&mut self, k: u64, t_s: f64) -> anyhow::Result<()> {
+    fn offer_step(&mut self, k: u64, t_s: f64) -> Result<(), DeployError> {
         for f in &mut self.forwards {
             f.forward()?;
             f.out.end_of_step(k)?;
@@ -286,10 +287,10 @@ impl Emulator {
                     break;
                 }
                 if since.elapsed() > REMOTE_STEP_TIMEOUT {
-                    return Err(anyhow::anyhow!(
-                        "the packets of step {k} from another host did not arrive within {} s",
-                        REMOTE_STEP_TIMEOUT.as_secs()
-                    ));
+                    return Err(DeployError::RemotePackets {
+                        k,
+                        secs: REMOTE_STEP_TIMEOUT.as_secs(),
+                    });
                 }
                 match &self.arrival {
                     Some(a) => {
@@ -311,7 +312,7 @@ impl Emulator {
 
     /// Lock-step tick k: offers the packets sent at step k-1 (at `(k-1) Ts`), then releases
     /// those due by `k Ts`.
-    pub fn lockstep_tick(&mut self, k: u64, ts: f64) -> anyhow::Result<()> {
+    pub fn lockstep_tick(&mut self, k: u64, ts: f64) -> Result<(), DeployError> {
         if k > 0 {
             self.offer_step(k - 1, (k - 1) as f64 * ts)?;
         }
@@ -329,12 +330,12 @@ impl Emulator {
                 publish(rx, released, w, &mut error);
             });
         }
-        error.map_or(Ok(()), Err)
+        error.map_or(Ok(()), |e| Err(e.into()))
     }
 
     /// Lock-step, at Stop: the last step's packets were sent but are never due; count them on
     /// their links as the simulator does (sent at t = steps * Ts, then in flight).
-    pub fn lockstep_finish(&mut self, steps: u64, ts: f64) -> anyhow::Result<()> {
+    pub fn lockstep_finish(&mut self, steps: u64, ts: f64) -> Result<(), DeployError> {
         self.offer_step(steps, steps as f64 * ts)
     }
 
@@ -361,7 +362,7 @@ impl Emulator {
 
     /// Real time: offers every waiting packet to its link at its nominal send time and
     /// refreshes the release instant of the links that got one. RT-safe.
-    pub fn take(&mut self, schedule: &ReleaseSchedule) -> anyhow::Result<()> {
+    pub fn take(&mut self, schedule: &ReleaseSchedule) -> Result<(), TransportError> {
         for f in &mut self.forwards {
             f.forward()?;
         }
@@ -399,7 +400,7 @@ impl Emulator {
         &mut self,
         schedule: &ReleaseSchedule,
         now_ns: u64,
-    ) -> anyhow::Result<Option<u64>> {
+    ) -> Result<Option<u64>, TransportError> {
         let mut error = None;
         let stats = &self.stats;
         for (l, next) in self.links.iter_mut().zip(self.next_at.iter_mut()) {
@@ -455,8 +456,8 @@ impl Emulator {
         schedule: &ReleaseSchedule,
         waiter: &Waiter,
         service: &str,
-        mut stop: impl FnMut() -> anyhow::Result<bool>,
-    ) -> anyhow::Result<()> {
+        mut stop: impl FnMut() -> Result<bool, DeployError>,
+    ) -> Result<(), DeployError> {
         // Senders publish, then ring: a ring collected means packets to read; a wake-up on a
         // release instant alone skips reading every tx service.
         let mut rung = true;
@@ -494,19 +495,19 @@ pub fn run(
     ctl: Control,
     stats: Option<std::path::PathBuf>,
     links: Option<std::path::PathBuf>,
-) -> anyhow::Result<()> {
+) -> Result<(), DeployError> {
     let mut net = None;
     let mut lead_ns = 0;
     let result = run_inner(&ctl, &mut net, &mut lead_ns);
     if let Some(net) = net.as_ref() {
         let s: &Emulator = net;
         if let Some(path) = stats {
-            let json = serde_json::to_string_pretty(&s.stats.agent_to_netem.snapshot().summary())?;
-            std::fs::write(&path, json)?;
+            let hop = s.stats.agent_to_netem.snapshot().summary();
+            write_json(&path, "the emulator's hop latency", &hop)?;
         }
         if let Some(path) = links {
             let edges = ctl.scenario.edges.len();
-            std::fs::write(&path, serde_json::to_vec(&s.link_stats(edges))?)?;
+            write_json(&path, "the emulator's link counters", &s.link_stats(edges))?;
         }
         if let (Some(dir), Mode::RealTime) = (timing::timing_dir(), ctl.mode) {
             timing::write_report(&dir, timing::NETEM_FILE, &s.stats.report(lead_ns))?;
@@ -515,7 +516,24 @@ pub fn run(
     result
 }
 
-fn run_inner(ctl: &Control, slot: &mut Option<Emulator>, lead: &mut u64) -> anyhow::Result<()> {
+/// Writes `value` (`what`, for messages) as JSON to `path`.
+fn write_json<T: serde::Serialize>(
+    path: &std::path::Path,
+    what: &str,
+    value: &T,
+) -> Result<(), DeployError> {
+    let json = serde_json::to_vec_pretty(value).map_err(|source| DeployError::Json {
+        what: what.to_string(),
+        source,
+    })?;
+    std::fs::write(path, json).map_err(|e| DeployError::file("writing", path, e))
+}
+
+fn run_inner(
+    ctl: &Control,
+    slot: &mut Option<Emulator>,
+    lead: &mut u64,
+) -> Result<(), DeployError> {
     let sc = &ctl.scenario;
     let node = TransportNode::named(NETEM).create()?;
     let svc = &ctl.services;
@@ -535,11 +553,7 @@ fn run_inner(ctl: &Control, slot: &mut Option<Emulator>, lead: &mut u64) -> anyh
     let mut ids = Vec::new();
     let mut forwards = Vec::new();
     // Links in the simulator's order: [a -> b, b -> a] per edge.
-    for (e, pair) in coop_engine::links(sc)
-        .map_err(anyhow::Error::new)?
-        .into_iter()
-        .enumerate()
-    {
+    for (e, pair) in coop_engine::links(sc)?.into_iter().enumerate() {
         let ends = [sc.edges[e].a, sc.edges[e].b];
         for (d, link) in pair.into_iter().enumerate() {
             let (from, to) = (ends[d], ends[1 - d]);

@@ -4,8 +4,8 @@
 //! drains every 10 ms; a round k is written once every live agent has sent k (or has moved on).
 
 use super::control::{Control, Mode};
+use super::error::DeployError;
 use super::wire::{AgentOut, EndOut, Phase, RECORDER};
-use anyhow::Context;
 use coop_engine::agent::V2;
 use coop_engine::observe::{AgentSample, EdgeSample, RunObserver};
 use coop_engine::stats::{AgentEnd, AgentStep, EndSample, RunStats};
@@ -447,7 +447,7 @@ impl Rounds {
 }
 
 /// Runs the recorder until Finish; writes the report to `report` and closes `mcap`.
-pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> anyhow::Result<()> {
+pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> Result<(), DeployError> {
     let sc = ctl.scenario.clone();
     let node_t = TransportNode::named(RECORDER).create()?;
     // Across hosts: this host's agents over iceoryx2, the others' samples over Zenoh.
@@ -468,16 +468,13 @@ pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> anyhow::Resu
         .collect::<Result<_, _>>()?;
     let names: Vec<String> = sc.agents.iter().map(|a| a.name.clone()).collect();
     let mut recorder = match &mcap {
-        Some(p) => {
-            Some(McapRecorder::create(p).with_context(|| format!("creating {}", p.display()))?)
-        }
+        Some(p) => Some(McapRecorder::create(p)?),
         None => None,
     };
     let mut timing = Vec::new();
     let mut events_channel = None;
     if let Some(r) = recorder.as_mut() {
-        r.start(&coop_engine::meta(&sc))
-            .map_err(|e| anyhow::anyhow!(e))?;
+        r.start_run(&coop_engine::meta(&sc))?;
         if ctl.mode == Mode::RealTime {
             events_channel = Some(r.add_json_channel("/events", "coop.RunEvent", EVENT_SCHEMA)?);
             for a in &sc.agents {
@@ -512,7 +509,7 @@ pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> anyhow::Resu
         queues: vec![VecDeque::new(); sc.agents.len()],
         patience: ((0.2 / sc.period_s).ceil() as u64).max(2),
     };
-    let mut drain = |rounds: &mut Rounds, step: Option<u64>| -> anyhow::Result<()> {
+    let mut drain = |rounds: &mut Rounds, step: Option<u64>| -> Result<(), DeployError> {
         for (i, r) in outs.iter().enumerate() {
             let Some(r) = r else { continue };
             while let Some(s) = r.try_receive()? {
@@ -573,8 +570,12 @@ pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> anyhow::Resu
                     recording_error,
                     events: agg.events.clone(),
                 };
-                std::fs::write(&report, serde_json::to_vec_pretty(&rep)?)
-                    .with_context(|| format!("writing {}", report.display()))?;
+                let json = serde_json::to_vec_pretty(&rep).map_err(|source| DeployError::Json {
+                    what: "the recorder's report".to_string(),
+                    source,
+                })?;
+                std::fs::write(&report, json)
+                    .map_err(|e| DeployError::file("writing", &report, e))?;
                 port.ack(Phase::Finish, max_k)?;
                 // Wait for Stop (bounded by the launcher-silence limit).
                 loop {

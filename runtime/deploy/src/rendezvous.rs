@@ -19,7 +19,6 @@
 //!    the others before stopping its emulator, so packets still on their way are counted.
 
 use super::wire::Phase;
-use anyhow::{anyhow, Context};
 use coop_scenario::Scenario;
 use coop_transport::zenoh::{
     frame, AliveToken, ArrivalSignal, FrameKind, FrameReceiver, FrameSender, PresenceWatch,
@@ -28,6 +27,9 @@ use coop_transport::zenoh::{
 use coop_transport::RunId;
 use std::collections::{BTreeMap, BTreeSet};
 use std::time::{Duration, Instant};
+
+mod error;
+pub use error::RendezvousError;
 
 /// After the leader's go, every host starts its loops this much later (ns): room for the go to
 /// reach every host (one network latency) and for each to arm its loops.
@@ -80,7 +82,12 @@ pub struct HostLink {
 }
 
 /// Meets the other hosts of `sc` as host `me` with the scenario's `sha` (hex): returns the run.
-pub fn meet(sc: &Scenario, me: usize, sha: &str, timeout: Duration) -> anyhow::Result<HostLink> {
+pub fn meet(
+    sc: &Scenario,
+    me: usize,
+    sha: &str,
+    timeout: Duration,
+) -> Result<HostLink, RendezvousError> {
     let host = &sc.hosts[me];
     let leader = me == 0;
     let sha16 = &sha[..16.min(sha.len())];
@@ -91,12 +98,10 @@ pub fn meet(sc: &Scenario, me: usize, sha: &str, timeout: Duration) -> anyhow::R
         &format!("coop/meet/{scn}"),
         frame::tag_of(sha.as_bytes()),
     )
-    .with_context(|| {
-        format!(
-            "host {}: opening its Zenoh session ({})",
-            host.name,
-            endpoints.describe()
-        )
+    .map_err(|source| RendezvousError::Session {
+        host: host.name.clone(),
+        endpoints: endpoints.describe(),
+        source,
     })?;
     let arrival = ArrivalSignal::new()?;
     let _hello = meet_node.declare_alive(&format!("hello/{}/{sha16}", host.name))?;
@@ -126,9 +131,11 @@ pub fn meet(sc: &Scenario, me: usize, sha: &str, timeout: Duration) -> anyhow::R
             for o in &others {
                 if let Some(s) = seen.get(o) {
                     if s != sha16 {
-                        return Err(anyhow!(
-                            "host {o} runs another scenario (SHA-256 {s}..., this host's is {sha16}...): every host must run the same file"
-                        ));
+                        return Err(RendezvousError::OtherScenario {
+                            host: o.clone(),
+                            theirs: s.clone(),
+                            ours: sha16.to_string(),
+                        });
                     }
                 }
             }
@@ -136,16 +143,17 @@ pub fn meet(sc: &Scenario, me: usize, sha: &str, timeout: Duration) -> anyhow::R
                 break;
             }
             if since.elapsed() > timeout {
-                let missing: Vec<&String> =
-                    others.iter().filter(|o| !seen.contains_key(*o)).collect();
-                return Err(anyhow!(
-                    "host{} {} did not come within {} s (is `coop run {} --host NAME` running there, and can it reach this host at {}?)",
-                    if missing.len() > 1 { "s" } else { "" },
-                    missing.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", "),
-                    timeout.as_secs(),
-                    sc.name,
-                    host.listen.join(", ")
-                ));
+                let missing: Vec<String> = others
+                    .iter()
+                    .filter(|o| !seen.contains_key(*o))
+                    .cloned()
+                    .collect();
+                return Err(RendezvousError::DidNotCome {
+                    hosts: missing,
+                    secs: timeout.as_secs(),
+                    scenario: sc.name.clone(),
+                    listen: host.listen.join(", "),
+                });
             }
             wait(&arrival, Duration::from_millis(50));
         }
@@ -156,14 +164,13 @@ pub fn meet(sc: &Scenario, me: usize, sha: &str, timeout: Duration) -> anyhow::R
             if let Some(c) = runs.changes().into_iter().rev().find(|c| c.alive) {
                 let id = c.key.rsplit('/').next().unwrap_or_default().to_string();
                 break RunId::new(&id)
-                    .map_err(|e| anyhow!("the leader announced run id {id:?}: {e}"))?;
+                    .map_err(|source| RendezvousError::BadRunId { id, source })?;
             }
             if since.elapsed() > timeout {
-                return Err(anyhow!(
-                    "the leading host {} did not announce a run within {} s (is it running, with the same scenario?)",
-                    sc.hosts[0].name,
-                    timeout.as_secs()
-                ));
+                return Err(RendezvousError::NoRunAnnounced {
+                    leader: sc.hosts[0].name.clone(),
+                    secs: timeout.as_secs(),
+                });
             }
             wait(&arrival, Duration::from_millis(50));
         }
@@ -227,11 +234,10 @@ pub fn meet(sc: &Scenario, me: usize, sha: &str, timeout: Duration) -> anyhow::R
     while !link.others.iter().all(|o| link.present.contains(o)) {
         link.presence();
         if since.elapsed() > timeout {
-            return Err(anyhow!(
-                "hosts {} did not join run {}",
-                link.missing().join(", "),
-                link.run
-            ));
+            return Err(RendezvousError::DidNotJoin {
+                hosts: link.missing(),
+                run: link.run.to_string(),
+            });
         }
         wait(&link.arrival, Duration::from_millis(20));
     }
@@ -323,7 +329,7 @@ impl HostLink {
 
     /// Start barrier: this host's processes are ready; returns once every host is and the
     /// leader said go, with this host's `CLOCK_MONOTONIC` start instant.
-    pub fn start_together(&mut self, timeout: Duration) -> anyhow::Result<u64> {
+    pub fn start_together(&mut self, timeout: Duration) -> Result<u64, RendezvousError> {
         self._ready = Some(self.node.declare_alive(&format!("ready/{}", self.me))?);
         let since = Instant::now();
         if self.leader {
@@ -343,12 +349,16 @@ impl HostLink {
                     break;
                 }
                 if since.elapsed() > timeout {
-                    let missing: Vec<&String> =
-                        self.others.iter().filter(|o| !seen.contains(*o)).collect();
-                    return Err(anyhow!(
-                        "host(s) {missing:?} did not get their processes ready within {} s",
-                        timeout.as_secs()
-                    ));
+                    let missing: Vec<String> = self
+                        .others
+                        .iter()
+                        .filter(|o| !seen.contains(*o))
+                        .cloned()
+                        .collect();
+                    return Err(RendezvousError::NotReady {
+                        hosts: missing,
+                        secs: timeout.as_secs(),
+                    });
                 }
                 wait(&self.arrival, Duration::from_millis(20));
             }
@@ -364,11 +374,10 @@ impl HostLink {
                     return Ok(seen_ns + START_DELAY_NS);
                 }
                 if since.elapsed() > timeout {
-                    return Err(anyhow!(
-                        "the leading host {} did not start the run within {} s",
-                        self.leader_name(),
-                        timeout.as_secs()
-                    ));
+                    return Err(RendezvousError::NotStarted {
+                        leader: self.leader_name(),
+                        secs: timeout.as_secs(),
+                    });
                 }
                 wait(&self.arrival, Duration::from_millis(20));
             }
@@ -384,7 +393,7 @@ impl HostLink {
     }
 
     /// Leader, lock-step: publishes phase `phase` of step `k` to the other launchers.
-    pub fn send_tick(&mut self, phase: Phase, k: u64) -> anyhow::Result<()> {
+    pub fn send_tick(&mut self, phase: Phase, k: u64) -> Result<(), RendezvousError> {
         if let Some(tx) = self.tick_tx.as_mut() {
             tx.send_control(k, &tick_payload(phase, k))?;
         }
@@ -392,7 +401,12 @@ impl HostLink {
     }
 
     /// Leader, lock-step: waits until every other host acked `phase` of step `k`.
-    pub fn wait_acks(&mut self, phase: Phase, k: u64, timeout: Duration) -> anyhow::Result<()> {
+    pub fn wait_acks(
+        &mut self,
+        phase: Phase,
+        k: u64,
+        timeout: Duration,
+    ) -> Result<(), RendezvousError> {
         let mut missing: BTreeSet<String> = self.ack_rx.iter().map(|(h, _)| h.clone()).collect();
         let since = Instant::now();
         while !missing.is_empty() {
@@ -408,23 +422,25 @@ impl HostLink {
             }
             let events = self.presence();
             if let Some(h) = missing.iter().find(|h| self.left.contains_key(*h)) {
-                return Err(anyhow!(
-                    "host {h} left the run during {phase:?} of step {k}{}",
-                    events
-                        .first()
-                        .map(|e| format!(" ({e})"))
-                        .unwrap_or_default()
-                ));
+                return Err(RendezvousError::HostLeft {
+                    host: h.clone(),
+                    phase,
+                    k,
+                    event: events.first().cloned(),
+                });
             }
             if since.elapsed() > timeout {
-                return Err(anyhow!(
-                    "host(s) {} did not answer {phase:?} for step {k} within {} ms",
-                    missing.iter().cloned().collect::<Vec<_>>().join(", "),
-                    timeout.as_millis()
-                ));
+                return Err(RendezvousError::AckTimeout {
+                    hosts: missing.iter().cloned().collect(),
+                    phase,
+                    k,
+                    ms: timeout.as_millis(),
+                });
             }
             if let Some(sig) = super::signals::stop_requested() {
-                return Err(anyhow!("stopped by {}", super::signals::name(sig)));
+                return Err(RendezvousError::Stopped {
+                    signal: super::signals::name(sig),
+                });
             }
             wait(&self.arrival, Duration::from_millis(5));
         }
@@ -432,7 +448,7 @@ impl HostLink {
     }
 
     /// Follower, lock-step: the leader's next tick (within `timeout`).
-    pub fn next_tick(&mut self, timeout: Duration) -> anyhow::Result<(Phase, u64)> {
+    pub fn next_tick(&mut self, timeout: Duration) -> Result<(Phase, u64), RendezvousError> {
         let since = Instant::now();
         loop {
             if let Some(rx) = &self.tick_rx {
@@ -444,27 +460,27 @@ impl HostLink {
             }
             self.presence();
             if self.left.contains_key(&self.leader_name()) {
-                return Err(anyhow!(
-                    "the leading host {} left the run",
-                    self.leader_name()
-                ));
+                return Err(RendezvousError::LeaderLeft {
+                    leader: self.leader_name(),
+                });
             }
             if since.elapsed() > timeout {
-                return Err(anyhow!(
-                    "no tick from the leading host {} for {} s",
-                    self.leader_name(),
-                    timeout.as_secs()
-                ));
+                return Err(RendezvousError::TickTimeout {
+                    leader: self.leader_name(),
+                    secs: timeout.as_secs(),
+                });
             }
             if let Some(sig) = super::signals::stop_requested() {
-                return Err(anyhow!("stopped by {}", super::signals::name(sig)));
+                return Err(RendezvousError::Stopped {
+                    signal: super::signals::name(sig),
+                });
             }
             wait(&self.arrival, Duration::from_millis(5));
         }
     }
 
     /// Follower, lock-step: acks `phase` of step `k` to the leader.
-    pub fn ack(&mut self, phase: Phase, k: u64) -> anyhow::Result<()> {
+    pub fn ack(&mut self, phase: Phase, k: u64) -> Result<(), RendezvousError> {
         if let Some(tx) = self.ack_tx.as_mut() {
             tx.send_control(k, &tick_payload(phase, k))?;
         }
@@ -473,7 +489,7 @@ impl HostLink {
 
     /// End barrier: this host's agents are done; waits (at most `timeout`) for the other hosts
     /// that are still present. Returns the hosts that did not finish.
-    pub fn finish_together(&mut self, timeout: Duration) -> anyhow::Result<Vec<String>> {
+    pub fn finish_together(&mut self, timeout: Duration) -> Result<Vec<String>, RendezvousError> {
         self._done = Some(self.node.declare_alive(&format!("done/{}", self.me))?);
         let done = self
             .node

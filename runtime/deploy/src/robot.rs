@@ -2,7 +2,6 @@
 //! is built exactly as for the simulator (`sim::build`); only what finishes it differs: the
 //! simulated plant, a Panda over FCI, or an Elisa-3 on the radio base station.
 
-use anyhow::{anyhow, Context};
 use coop_agents::laws::CooperativeLaw;
 use coop_agents::models::PointMass;
 use coop_agents::MechanicalModel;
@@ -18,6 +17,9 @@ use coop_hal::elisa3::usb::UsbBaseStation;
 use coop_hal::franka::backend::PandaFci;
 use coop_hal::franka::client::ConnectOptions;
 use coop_scenario::{BackendSpec, ModelSpec, Scenario};
+
+mod error;
+pub use error::RobotError;
 
 /// The law on a Panda over FCI. FCI's `tau_J_d` excludes gravity (the robot adds `g(q)`), so the
 /// agent sends `tau - g(q)`; the robot's limits, rate limiter and filter are the client's.
@@ -49,12 +51,10 @@ impl Finish<2, PointMass<2>> for OnElisa3 {
 /// Agent `index` of `scenario` on its robot, refusing any input beyond its bound
 /// ([`build::bounded`]) before it is sent. Nothing moves yet: a robot is opened (connected,
 /// reading state) by the agent's `configure` and powered by `start`.
-pub fn agent(scenario: &Scenario, index: usize) -> anyhow::Result<Box<dyn Agent>> {
-    let spec = scenario.agents.get(index).ok_or_else(|| {
-        anyhow!(
-            "--index {index}: the scenario has {} agents",
-            scenario.agents.len()
-        )
+pub fn agent(scenario: &Scenario, index: usize) -> Result<Box<dyn Agent>, RobotError> {
+    let spec = scenario.agents.get(index).ok_or(RobotError::NoSuchIndex {
+        index,
+        agents: scenario.agents.len(),
     })?;
     match (&spec.backend, &spec.model) {
         (BackendSpec::Sim, _) => Ok(build::agent(spec, scenario)),
@@ -72,21 +72,21 @@ pub fn agent(scenario: &Scenario, index: usize) -> anyhow::Result<Box<dyn Agent>
             },
             ModelSpec::PointMass { mass },
         ) => {
-            let addr = RobotAddress::new(*address)
-                .ok_or_else(|| anyhow!("agent {}: robot address 0 is reserved", spec.name))?;
+            let addr = RobotAddress::new(*address).ok_or(RobotError::AddressZero)?;
             let transport: Box<dyn BaseStationTransport> = match station {
-                None => Box::new(UsbBaseStation::open().context("the Elisa-3 USB base station")?),
-                Some(path) => {
-                    Box::new(SocketLink::connect(path).with_context(|| {
-                        format!("the emulated base station at {}", path.display())
-                    })?)
-                }
+                None => Box::new(UsbBaseStation::open().map_err(RobotError::UsbStation)?),
+                Some(path) => Box::new(SocketLink::connect(path).map_err(|source| {
+                    RobotError::SocketStation {
+                        path: path.clone(),
+                        source,
+                    }
+                })?),
             };
             let mut station_config = StationConfig::new(&[addr]);
             station_config.watchdog_timeout =
                 std::time::Duration::from_secs_f64(watchdog_ms * 1e-3);
-            let station = Station::start(station_config, transport)
-                .context("starting the Elisa-3 base station")?;
+            let station =
+                Station::start(station_config, transport).map_err(RobotError::StartStation)?;
             let mut config = Elisa3Config::new(addr);
             config.control_period_s = scenario.period_s * spec.every as f64;
             config.odometry_origin = Pose2 {
@@ -94,8 +94,11 @@ pub fn agent(scenario: &Scenario, index: usize) -> anyhow::Result<Box<dyn Agent>
                 y_m: origin[1],
                 theta_rad: origin[2],
             };
-            let backend = Elisa3Backend::new(&station, config)
-                .with_context(|| format!("Elisa-3 {address} on the base station"))?;
+            let backend =
+                Elisa3Backend::new(&station, config).map_err(|source| RobotError::Elisa3 {
+                    address: *address,
+                    source,
+                })?;
             let agent = build::fully_actuated(
                 PointMass::<2> { mass: *mass },
                 spec,
@@ -104,11 +107,9 @@ pub fn agent(scenario: &Scenario, index: usize) -> anyhow::Result<Box<dyn Agent>
             );
             Ok(build::bounded(agent, spec))
         }
-        (b, m) => Err(anyhow!(
-            "agent {}: backend {} cannot drive a {} (the scenario check should have refused this)",
-            spec.name,
-            b.kind(),
-            m.kind()
-        )),
+        (b, m) => Err(RobotError::Mismatch {
+            backend: b.kind(),
+            model: m.kind(),
+        }),
     }
 }

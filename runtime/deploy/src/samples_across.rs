@@ -7,12 +7,14 @@
 //! of k, then waits for the others' ([`SampleExchange::wait_for_step`]); nobody waits before
 //! publishing, so no two recorders wait on each other.
 
+use super::error::DeployError;
 use super::hosts::{samples_key, REMOTE_SAMPLES};
 use super::wire::AgentOut;
-use anyhow::anyhow;
 use coop_scenario::Scenario;
 use coop_transport::zenoh::{ArrivalSignal, ZenohNode};
-use coop_transport::{PacketReceiver, PacketSender, RunId, ZenohPacketReceiver, ZenohPacketSender};
+use coop_transport::{
+    PacketReceiver, PacketSender, RunId, TransportError, ZenohPacketReceiver, ZenohPacketSender,
+};
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
@@ -34,7 +36,7 @@ pub struct SampleExchange {
 
 impl SampleExchange {
     /// Opens this host's recorder session and a stream per agent.
-    pub fn open(sc: &Scenario, host: usize, run: &RunId) -> anyhow::Result<Self> {
+    pub fn open(sc: &Scenario, host: usize, run: &RunId) -> Result<Self, DeployError> {
         let node = super::hosts::emulator_node(sc, host, run)?;
         let arrival = ArrivalSignal::new()?;
         let mut outgoing = Vec::new();
@@ -67,7 +69,7 @@ impl SampleExchange {
     }
 
     /// Sends a sample of one of this host's agents to the other recorders.
-    pub fn publish(&mut self, i: usize, s: &AgentOut) -> anyhow::Result<()> {
+    pub fn publish(&mut self, i: usize, s: &AgentOut) -> Result<(), TransportError> {
         if let Some((_, out)) = self.outgoing.iter_mut().find(|(j, _)| *j == i) {
             out.send(*s)?;
         }
@@ -75,7 +77,7 @@ impl SampleExchange {
     }
 
     /// Moves every sample that arrived from other hosts into the agents' queues.
-    pub fn drain_into(&mut self, queues: &mut [VecDeque<AgentOut>]) -> anyhow::Result<()> {
+    pub fn drain_into(&mut self, queues: &mut [VecDeque<AgentOut>]) -> Result<(), TransportError> {
         self.arrival.drain();
         for ((i, rx), seen) in self.incoming.iter_mut().zip(self.seen_last.iter_mut()) {
             while let Some(s) = rx.try_receive()? {
@@ -92,7 +94,7 @@ impl SampleExchange {
         &mut self,
         queues: &mut [VecDeque<AgentOut>],
         timeout: Duration,
-    ) -> anyhow::Result<Vec<usize>> {
+    ) -> Result<Vec<usize>, TransportError> {
         let since = Instant::now();
         loop {
             self.drain_into(queues)?;
@@ -119,7 +121,7 @@ impl SampleExchange {
         queues: &mut [VecDeque<AgentOut>],
         timeout: Duration,
         names: &[String],
-    ) -> anyhow::Result<()> {
+    ) -> Result<(), DeployError> {
         let since = Instant::now();
         loop {
             self.drain_into(queues)?;
@@ -134,11 +136,11 @@ impl SampleExchange {
                 return Ok(());
             }
             if since.elapsed() > timeout {
-                return Err(anyhow!(
-                    "no sample of step {k} from {} (on another host) within {} ms",
-                    missing.join(", "),
-                    timeout.as_millis()
-                ));
+                return Err(DeployError::RemoteSamples {
+                    k,
+                    agents: missing.join(", "),
+                    ms: timeout.as_millis(),
+                });
             }
             std::thread::sleep(Duration::from_micros(200));
         }

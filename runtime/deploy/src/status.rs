@@ -3,7 +3,7 @@
 
 use super::wire::{AgentOut, Services};
 use coop_scenario::Scenario;
-use coop_transport::{Receiver, TransportNode};
+use coop_transport::{Receiver, TransportError, TransportNode};
 use std::io::{IsTerminal, Write};
 use std::time::Instant;
 
@@ -23,7 +23,7 @@ impl Status {
         scenario: &Scenario,
         node: &TransportNode,
         services: &Services,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, TransportError> {
         let enabled = want && std::io::stderr().is_terminal();
         let mut outs = Vec::new();
         if enabled {

@@ -4,6 +4,7 @@
 //! [`TIMING_DIR_ENV`] environment variable when it is set (the bench sets it for the processes
 //! the launcher starts, which inherit it; `coop run` itself never does).
 
+use super::error::DeployError;
 use super::wire::{WireWave, NO_STEP};
 use coop_rt::{LatencyStats, LatencySummary};
 use std::path::{Path, PathBuf};
@@ -25,11 +26,17 @@ pub fn agent_file(name: &str) -> String {
 pub const NETEM_FILE: &str = "netem.json";
 
 /// Writes `report` as JSON to `dir/file`.
-pub fn write_report<T: serde::Serialize>(dir: &Path, file: &str, report: &T) -> anyhow::Result<()> {
+pub fn write_report<T: serde::Serialize>(
+    dir: &Path,
+    file: &str,
+    report: &T,
+) -> Result<(), DeployError> {
     let path = dir.join(file);
-    let json = serde_json::to_string_pretty(report)?;
-    std::fs::write(&path, json)
-        .map_err(|e| anyhow::anyhow!("writing timing report {}: {e}", path.display()))
+    let json = serde_json::to_string_pretty(report).map_err(|source| DeployError::Json {
+        what: format!("timing report {}", path.display()),
+        source,
+    })?;
+    std::fs::write(&path, json).map_err(|e| DeployError::file("writing timing report", path, e))
 }
 
 /// The stages of one agent step, in the order the step runs them (ns).

@@ -171,17 +171,17 @@ fn control(c: &ChildArgs) -> Result<Control, Failure> {
 
 pub fn agent(a: AgentArgs) -> Result<(), Failure> {
     let ctl = control(&a.common)?;
-    agent::run(ctl, a.index, a.cpu, a.fifo).map_err(Failure::Runtime)
+    agent::run(ctl, a.index, a.cpu, a.fifo).map_err(|e| Failure::Runtime(anyhow::Error::from(e)))
 }
 
 pub fn netem(a: NetemArgs) -> Result<(), Failure> {
     let ctl = control(&a.common)?;
-    netem::run(ctl, a.stats, a.links).map_err(Failure::Runtime)
+    netem::run(ctl, a.stats, a.links).map_err(|e| Failure::Runtime(anyhow::Error::from(e)))
 }
 
 pub fn record(a: RecordArgs) -> Result<(), Failure> {
     let ctl = control(&a.common)?;
-    record::run(ctl, a.mcap, a.report).map_err(Failure::Runtime)
+    record::run(ctl, a.mcap, a.report).map_err(|e| Failure::Runtime(anyhow::Error::from(e)))
 }
 
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
@@ -251,7 +251,8 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let mut outputs =
         super::outputs::RunOutputs::check(args.summary.as_deref(), args.record.as_deref())
             .map_err(|e| Failure::Runtime(anyhow::anyhow!(e)))?;
-    let (summary, failure) = launch::run(&scenario, &opts)?;
+    let (summary, failure) =
+        launch::run(&scenario, &opts).map_err(|e| Failure::Runtime(anyhow::Error::from(e)))?;
     outputs.write_summary(summary.as_ref());
     let recorded = outputs.recorded().map(|p| p.to_path_buf());
     if !args.quiet {
