@@ -46,8 +46,12 @@ pub enum ControlError {
     #[error(transparent)]
     Edge(#[from] EdgeBuildError),
     /// Opening the robot the scenario names (a Panda over FCI, an Elisa-3 station).
-    #[error("agent {agent}: opening its robot: {message}")]
-    Robot { agent: String, message: String },
+    #[error("agent {agent}: opening its robot")]
+    Robot {
+        agent: String,
+        #[source]
+        source: coop_deploy::robot::RobotError,
+    },
     /// The law or the robot refused a step; the robot has been brought to a safe stop.
     #[error("agent {agent} at step {k} (t = {t_s:.3} s): {fault}")]
     Fault {
@@ -89,9 +93,11 @@ impl CooperativeAgent {
         let index = Self::index(scenario, name)?;
         let agent = match scenario.agents[index].backend {
             BackendSpec::Sim => build::agent(&scenario.agents[index], scenario),
-            _ => coop_deploy::robot::agent(scenario, index).map_err(|e| ControlError::Robot {
-                agent: name.to_string(),
-                message: format!("{e:#}"),
+            _ => coop_deploy::robot::agent(scenario, index).map_err(|source| {
+                ControlError::Robot {
+                    agent: name.to_string(),
+                    source,
+                }
             })?,
         };
         Self::with_agent(scenario, name, agent)
