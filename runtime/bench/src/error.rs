@@ -17,6 +17,13 @@ pub enum BenchError {
     Transport(#[from] coop_transport::TransportError),
     #[error("{what}: {reason}")]
     Run { what: String, reason: String },
+    /// A run or a process of the deployment (`what` names it) failed.
+    #[error("{what}")]
+    Deploy {
+        what: String,
+        #[source]
+        source: coop_deploy::DeployError,
+    },
     #[error("the measuring thread panicked")]
     ThreadPanicked,
 }

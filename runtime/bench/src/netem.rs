@@ -253,9 +253,9 @@ pub fn peer(args: &NetemPeerArgs) -> Result<(), BenchError> {
         Ok(stop.try_receive()?.is_some())
     });
     drop(session);
-    result.map_err(|e| BenchError::Peer {
-        transport: "netem".into(),
-        reason: format!("{e:#}"),
+    result.map_err(|source| BenchError::Deploy {
+        what: "benchmark peer (netem)".into(),
+        source,
     })
 }
 

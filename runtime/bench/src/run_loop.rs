@@ -112,9 +112,9 @@ pub fn run(args: &LoopArgs) -> Result<LoopReport, BenchError> {
     let launched = launch::run(&scenario, &opts);
     std::env::remove_var(TIMING_DIR_ENV);
     let collected = launched
-        .map_err(|e| BenchError::Run {
+        .map_err(|source| BenchError::Deploy {
             what: format!("coop run {}", args.scenario.display()),
-            reason: format!("{e:#}"),
+            source,
         })
         .and_then(|(_, failure)| {
             let mut agents = Vec::new();
