@@ -84,7 +84,10 @@ fn main() {
         Ok(()) => {}
         Err(f) => {
             match &f {
-                Failure::BadInput(e) | Failure::Runtime(e) => eprintln!("coop: {e:#}"),
+                // Each cause once: some errors of the libraries print their source too.
+                Failure::BadInput(e) | Failure::Runtime(e) => {
+                    eprintln!("coop: {}", coop_deploy::error::with_causes(e.as_ref()))
+                }
                 Failure::Stopped { message, .. } => eprintln!("coop: {message}"),
             }
             std::process::exit(f.exit_code());
