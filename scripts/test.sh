@@ -10,15 +10,18 @@
 # - cyclictest (Debian rt-tests), for `coop bench jitter`'s side-by-side comparison, when this
 #   user may install Debian packages.
 #
-# Three passes: first everything that does not keep real time, in parallel; then the tests that
+# Four passes: first everything that does not keep real time, in parallel; then the tests that
 # keep real time (1 kHz FCI exchange with the real libfranka, real-time agent processes, fault
 # injection, the radio watchdog) one at a time, so that on a 2-core machine they do not compete
-# with each other for the CPU; last the doctests of the public entry points.
+# with each other for the CPU; then the doctests of the public entry points; last the Python
+# package's suite.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 COOP_PYTHON=$(bash scripts/python-env.sh)
 export COOP_PYTHON
+# The Python package's native module builds against this interpreter.
+export PYO3_PYTHON="$COOP_PYTHON"
 
 if ! cargo nextest --version >/dev/null 2>&1; then
   cargo install --locked cargo-nextest
@@ -43,4 +46,8 @@ cargo nextest run --workspace --no-fail-fast -E "not ($realtime)" || failed=1
 cargo nextest run --workspace --no-fail-fast -E "$realtime" --test-threads 1 || failed=1
 # The examples in the API docs (nextest does not run doctests).
 cargo test --workspace --doc || failed=1
+# The Python package (python/): installed from this build into .venv/, then its suite, which
+# compares runs from Python with `coop sim` to the bit.
+bash scripts/python-package.sh || failed=1
+"$COOP_PYTHON" -m pytest -q python/tests || failed=1
 exit "$failed"

@@ -64,7 +64,11 @@ fn client_holds_pose_over_v5_and_v10() {
     for s in &report.sessions {
         assert!(s.reflexes.is_empty(), "{:?}", s.reflexes);
         assert_eq!(s.motions_finished, 1);
-        assert!(s.success_rate >= MIN_SUCCESS_RATE, "success rate {}", s.success_rate);
+        assert!(
+            s.success_rate >= MIN_SUCCESS_RATE,
+            "success rate {}",
+            s.success_rate
+        );
     }
 }
 

@@ -41,7 +41,10 @@ fn cycles_allocate_nothing(file: &str) {
     let ctl = Control::new(sc.clone(), &run, Mode::RealTime, Some(1.0), None);
     let node = TransportNode::named("cycle-test").create().unwrap();
     let mut agents: Vec<AgentProcess> = (0..sc.agents.len())
-        .map(|i| AgentProcess::new(&ctl, &node, i, coop_rt::MonotonicClock).expect("agent process set-up"))
+        .map(|i| {
+            AgentProcess::new(&ctl, &node, i, coop_rt::MonotonicClock)
+                .expect("agent process set-up")
+        })
         .collect();
     // The emulator's part, done here: every directed link, zero delay.
     let mut links = Vec::new();
