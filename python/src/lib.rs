@@ -54,21 +54,20 @@ fn simulate<'py>(
         let result = coop_engine::run(&scenario, &options, &mut [&mut observer]);
         (result, observer)
     });
+    // An agent that stopped the run leaves a summary of the steps run: a result, with the
+    // engine's message (which names the agent, step and fault).
     let (summary, stopped) = match result {
         Ok(summary) => (summary, None),
-        Err(coop_engine::SimError::Agent {
-            agent,
-            step,
-            t_s,
-            fault,
-            summary: Some(summary),
-        }) => (
-            *summary,
-            Some(format!(
-                "agent {agent} stopped the run at step {step} (t = {t_s:.4} s): {fault}"
-            )),
-        ),
-        Err(e) => return Err(errors::run_error(e)),
+        Err(mut e) => {
+            let steps_run = match &mut e {
+                coop_engine::SimError::Agent { summary, .. } => summary.take(),
+                _ => None,
+            };
+            match steps_run {
+                Some(summary) => (*summary, Some(e.to_string())),
+                None => return Err(errors::run_error(e)),
+            }
+        }
     };
     let json = serde_json::to_string(&summary).map_err(errors::internal)?;
     Ok((json, series.into_dict(py)?, stopped))

@@ -4,7 +4,6 @@
 
 use std::path::{Path, PathBuf};
 
-use coop_scenario::limits::MAX_SCENARIO_BYTES;
 use coop_scenario::{Limits, Scenario, ScenarioError};
 
 use crate::errors::{self, Refusal};
@@ -42,7 +41,7 @@ impl ScenarioSource {
         }
         let mut scenario = match self {
             Self::File(path) => {
-                let text = read(path)?;
+                let text = coop_scenario::validate::read_text(path)?;
                 let stem = path
                     .file_stem()
                     .and_then(|s| s.to_str())
@@ -80,39 +79,6 @@ impl ScenarioSource {
         }
         Ok(scenario)
     }
-}
-
-/// A scenario file's text: a regular file of at most [`MAX_SCENARIO_BYTES`], as `coop` reads it.
-fn read(path: &Path) -> Result<String, Refusal> {
-    use std::io::Read;
-    let bad = |message: String| {
-        Refusal::from(ScenarioError {
-            file: path.display().to_string(),
-            line: None,
-            column: None,
-            field: String::new(),
-            value: String::new(),
-            message,
-        })
-    };
-    let file = std::fs::File::open(path).map_err(|e| bad(format!("cannot read: {e}")))?;
-    let meta = file
-        .metadata()
-        .map_err(|e| bad(format!("cannot read: {e}")))?;
-    if !meta.is_file() {
-        return Err(bad("not a regular file".into()));
-    }
-    if meta.len() > MAX_SCENARIO_BYTES {
-        return Err(bad(format!(
-            "{} bytes: a scenario file may have at most {MAX_SCENARIO_BYTES}",
-            meta.len()
-        )));
-    }
-    let mut text = String::new();
-    file.take(MAX_SCENARIO_BYTES + 1)
-        .read_to_string(&mut text)
-        .map_err(|e| bad(format!("cannot read: {e}")))?;
-    Ok(text)
 }
 
 /// The dict (as JSON) as TOML text for the loader. TOML has no null: a `None` is refused naming

@@ -35,14 +35,7 @@ pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
 /// taken from the file's folder.
 pub fn load_with(path: &Path, limits: &Limits) -> Result<Scenario, ScenarioError> {
     let file = path.display().to_string();
-    let text = read_scenario(path).map_err(|message| ScenarioError {
-        file: file.clone(),
-        line: None,
-        column: None,
-        field: String::new(),
-        value: String::new(),
-        message,
-    })?;
+    let text = read_text(path)?;
     let stem = path
         .file_stem()
         .and_then(|s| s.to_str())
@@ -54,6 +47,20 @@ pub fn load_with(path: &Path, limits: &Limits) -> Result<Scenario, ScenarioError
 
 /// The text of the scenario file at `path`: not a directory or device, at most
 /// [`limits::MAX_SCENARIO_BYTES`] (a pipe, e.g. `<(coop generate ...)`, is read up to that).
+/// A scenario file's text as the loader reads it (at most
+/// [`MAX_SCENARIO_BYTES`](limits::MAX_SCENARIO_BYTES), UTF-8, no directory, device or socket);
+/// a refusal names the file.
+pub fn read_text(path: &Path) -> Result<String, ScenarioError> {
+    read_scenario(path).map_err(|message| ScenarioError {
+        file: path.display().to_string(),
+        line: None,
+        column: None,
+        field: String::new(),
+        value: String::new(),
+        message,
+    })
+}
+
 fn read_scenario(path: &Path) -> Result<String, String> {
     use std::os::unix::fs::FileTypeExt;
     let meta = std::fs::metadata(path).map_err(|e| format!("cannot read: {e}"))?;
