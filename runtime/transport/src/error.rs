@@ -25,6 +25,11 @@ pub enum TransportError {
     Receive { service: String, reason: String },
     #[error("cannot wait on event {service:?}: {reason}")]
     Wait { service: String, reason: String },
+    #[error(
+        "environment variable ZENOH_RUNTIME = {value:?}: TLS links need {wanted:?} (Zenoh's TLS \
+         link closes when its reader and writer run at once); unset it or set it to that"
+    )]
+    ZenohRuntime { value: String, wanted: &'static str },
     #[error("unsafe or unusable transport location {path}: {reason}")]
     Domain {
         path: std::path::PathBuf,

@@ -30,6 +30,7 @@ pub mod endpoints;
 pub mod frame;
 pub mod link;
 pub mod liveliness;
+pub mod tls_tasks;
 
 pub use arrival::ArrivalSignal;
 pub use endpoints::{TlsFiles, ZenohEndpoints, DEFAULT_LEASE_MS};
@@ -74,6 +75,9 @@ impl ZenohNode {
         prefix: &str,
         run_tag: u64,
     ) -> Result<Self, TransportError> {
+        if endpoints.tls.is_some() {
+            tls_tasks::serialise_link_tasks()?;
+        }
         let config = endpoints.config()?;
         let session = zenoh::open(config)
             .wait()
