@@ -618,11 +618,10 @@ fn a_short_partition_is_survived() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Two hosts with certificates of the scenario's authority run a lock-step run over TLS.
-/// Known failure, left open: the hosts meet over TLS, but the emulators' wave frames stop
-/// arriving after some 16 steps (the same run over TCP passes).
+/// Two hosts with certificates of the scenario's authority run a lock-step run over TLS: traffic
+/// in both directions at once on every link, which closed Zenoh's TLS links until their reader
+/// and writer took turns (coop_transport::zenoh::tls_tasks).
 #[test]
-#[ignore = "lock-step over TLS stalls after ~16 steps: open"]
 fn tls_hosts_run_together() {
     let dir = shared_dir("tls-ok");
     certificates(&dir, "lab");
