@@ -238,6 +238,10 @@ fn publish(
 /// How long a lock-step emulator waits for another host's packets of a step (its marker).
 const REMOTE_STEP_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(5);
 
+/// How long a lock-step emulator waits for the other hosts' emulators to subscribe to its links
+/// (within the launcher's 20 s for every process to be ready).
+const RECEIVER_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(15);
+
 impl Emulator {
     /// Emulates `links`, in edge order `[a -> b, b -> a]` for each edge (one host). Allocates
     /// the statistics once.
@@ -534,6 +538,7 @@ fn run_inner(ctl: &Control, slot: &mut Option<Emulator>, lead: &mut u64) -> anyh
     let mut links = Vec::new();
     let mut ids = Vec::new();
     let mut forwards = Vec::new();
+    let mut forward_keys = Vec::new();
     // Links in the simulator's order: [a -> b, b -> a] per edge.
     for (e, pair) in coop_engine::links(sc)
         .map_err(anyhow::Error::new)?
@@ -565,6 +570,7 @@ fn run_inner(ctl: &Control, slot: &mut Option<Emulator>, lead: &mut u64) -> anyh
                         svc.link_tx_receiver(&node, fname, tname)?,
                         out,
                     ));
+                    forward_keys.push(key);
                 }
                 (false, true) => {
                     let z = zenoh.as_ref().expect("a host's emulator has a Zenoh node");
@@ -584,6 +590,18 @@ fn run_inner(ctl: &Control, slot: &mut Option<Emulator>, lead: &mut u64) -> anyh
                     ids.push((e, d));
                 }
                 (false, false) => {}
+            }
+        }
+    }
+    // Lock-step loses no frame: the first step's are published only once the receiving
+    // emulators are known here (every link is declared first, so no two hosts wait on each other).
+    if ctl.mode == Mode::LockStep {
+        for (f, key) in forwards.iter().zip(&forward_keys) {
+            if !f.out.wait_for_receiver(RECEIVER_TIMEOUT)? {
+                return Err(anyhow::anyhow!(
+                    "link {key}: the receiving host's emulator did not subscribe within {} s",
+                    RECEIVER_TIMEOUT.as_secs()
+                ));
             }
         }
     }

@@ -506,6 +506,9 @@ pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> anyhow::Resu
         events_channel,
         sc: sc.clone(),
     };
+    if let (Some(x), Mode::LockStep) = (&across, ctl.mode) {
+        x.wait_for_receivers(std::time::Duration::from_secs(15), &names)?;
+    }
     let port = ctl.port(&node_t, RECORDER, sc.agents.len() as u32 + 1)?;
     port.ack(Phase::Ready, 0)?;
     let mut rounds = Rounds {

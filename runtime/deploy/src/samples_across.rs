@@ -61,6 +61,21 @@ impl SampleExchange {
         })
     }
 
+    /// Lock-step: waits (at most `timeout`) until every other host's recorder subscribed to this
+    /// host's agents, so that no sample of the first step is published to nobody.
+    pub fn wait_for_receivers(&self, timeout: Duration, names: &[String]) -> anyhow::Result<()> {
+        for (i, out) in &self.outgoing {
+            if !out.wait_for_receiver(timeout)? {
+                return Err(anyhow!(
+                    "samples of {}: no recorder of another host subscribed within {} s",
+                    names[*i],
+                    timeout.as_secs()
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Whether agent `i` runs on another host (its samples come from here, not iceoryx2).
     pub fn is_remote(&self, i: usize) -> bool {
         self.incoming.iter().any(|(j, _)| *j == i)

@@ -101,6 +101,12 @@ impl<T: FramePayload> ZenohPacketSender<T> {
     pub fn sent(&self) -> u64 {
         self.frames.sent()
     }
+
+    /// Waits up to `timeout` until the other end's receiver is known here (see
+    /// [`FrameSender::wait_for_subscribers`]); false if it was not.
+    pub fn wait_for_receiver(&self, timeout: std::time::Duration) -> Result<bool, TransportError> {
+        self.frames.wait_for_subscribers(timeout)
+    }
 }
 
 impl<T: FramePayload> PacketSender<T> for ZenohPacketSender<T> {

@@ -10,6 +10,7 @@ use std::cell::RefCell;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, TrySendError};
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
 
@@ -123,6 +124,32 @@ impl FrameSender {
             .matching_status()
             .wait()
             .is_ok_and(|m| m.matching())
+    }
+
+    /// Waits up to `timeout` until some subscriber matches this key; false if none did. Zenoh
+    /// delivers a frame only to the subscribers it knows of when the frame is published, even a
+    /// reliable one: lock-step waits for this before its first step.
+    pub fn wait_for_subscribers(&self, timeout: Duration) -> Result<bool, TransportError> {
+        let deadline = Instant::now() + timeout;
+        let listener = self
+            .publisher
+            .matching_listener()
+            .wait()
+            .map_err(|e| TransportError::Port {
+                service: self.key.clone(),
+                port: "zenoh matching listener",
+                reason: e.to_string(),
+            })?;
+        // Checked after the listener exists: a match before it is not reported by it.
+        if self.has_subscribers() {
+            return Ok(true);
+        }
+        while let Ok(Some(status)) = listener.recv_deadline(deadline) {
+            if status.matching() {
+                return Ok(true);
+            }
+        }
+        Ok(self.has_subscribers())
     }
 }
 
