@@ -86,6 +86,12 @@ pub enum DeployError {
     /// Lock-step across hosts: the other hosts' recorders did not send their agents' step `k`.
     #[error("no sample of step {k} from {agents} (on another host) within {ms} ms")]
     RemoteSamples { k: u64, agents: String, ms: u128 },
+    /// Lock-step across hosts: nobody on the receiving host subscribed to link `link` (its key).
+    #[error("link {link}: the receiving host's emulator did not subscribe within {secs} s")]
+    LinkUnheard { link: String, secs: u64 },
+    /// Lock-step across hosts: no other host's recorder subscribed to agent `agent`'s samples.
+    #[error("samples of {agent}: no recorder of another host subscribed within {secs} s")]
+    SamplesUnheard { agent: String, secs: u64 },
     #[error("host index {host}: the scenario has {hosts}")]
     NoSuchHost { host: usize, hosts: usize },
     #[error("host {host}: the emulator's Zenoh session")]

@@ -612,10 +612,10 @@ fn run_inner(
     if ctl.mode == Mode::LockStep {
         for (f, key) in forwards.iter().zip(&forward_keys) {
             if !f.out.wait_for_receiver(RECEIVER_TIMEOUT)? {
-                return Err(anyhow::anyhow!(
-                    "link {key}: the receiving host's emulator did not subscribe within {} s",
-                    RECEIVER_TIMEOUT.as_secs()
-                ));
+                return Err(DeployError::LinkUnheard {
+                    link: key.clone(),
+                    secs: RECEIVER_TIMEOUT.as_secs(),
+                });
             }
         }
     }

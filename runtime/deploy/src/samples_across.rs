@@ -65,14 +65,17 @@ impl SampleExchange {
 
     /// Lock-step: waits (at most `timeout`) until every other host's recorder subscribed to this
     /// host's agents, so that no sample of the first step is published to nobody.
-    pub fn wait_for_receivers(&self, timeout: Duration, names: &[String]) -> anyhow::Result<()> {
+    pub fn wait_for_receivers(
+        &self,
+        timeout: Duration,
+        names: &[String],
+    ) -> Result<(), DeployError> {
         for (i, out) in &self.outgoing {
             if !out.wait_for_receiver(timeout)? {
-                return Err(anyhow!(
-                    "samples of {}: no recorder of another host subscribed within {} s",
-                    names[*i],
-                    timeout.as_secs()
-                ));
+                return Err(DeployError::SamplesUnheard {
+                    agent: names[*i].clone(),
+                    secs: timeout.as_secs(),
+                });
             }
         }
         Ok(())
