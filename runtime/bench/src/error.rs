@@ -22,7 +22,7 @@ pub enum BenchError {
     Deploy {
         what: String,
         #[source]
-        source: coop_deploy::DeployError,
+        source: Box<coop_deploy::DeployError>,
     },
     #[error("the measuring thread panicked")]
     ThreadPanicked,

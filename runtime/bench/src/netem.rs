@@ -255,7 +255,7 @@ pub fn peer(args: &NetemPeerArgs) -> Result<(), BenchError> {
     drop(session);
     result.map_err(|source| BenchError::Deploy {
         what: "benchmark peer (netem)".into(),
-        source,
+        source: Box::new(source),
     })
 }
 

@@ -114,7 +114,7 @@ pub fn run(args: &LoopArgs) -> Result<LoopReport, BenchError> {
     let collected = launched
         .map_err(|source| BenchError::Deploy {
             what: format!("coop run {}", args.scenario.display()),
-            source,
+            source: Box::new(source),
         })
         .and_then(|(_, failure)| {
             let mut agents = Vec::new();

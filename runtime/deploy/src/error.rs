@@ -36,7 +36,7 @@ pub enum DeployError {
     #[error(transparent)]
     Robot(#[from] RobotError),
     #[error(transparent)]
-    Rendezvous(#[from] RendezvousError),
+    Rendezvous(Box<RendezvousError>),
     #[error(transparent)]
     Launch(#[from] LaunchError),
     /// Something that went wrong in agent `agent`'s process (its set-up, its transport).
@@ -120,6 +120,12 @@ pub enum DeployError {
 impl From<ScenarioError> for DeployError {
     fn from(e: ScenarioError) -> Self {
         DeployError::Scenario(Box::new(e))
+    }
+}
+
+impl From<RendezvousError> for DeployError {
+    fn from(e: RendezvousError) -> Self {
+        DeployError::Rendezvous(Box::new(e))
     }
 }
 
