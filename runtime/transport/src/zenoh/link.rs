@@ -131,15 +131,15 @@ impl FrameSender {
     /// reliable one: lock-step waits for this before its first step.
     pub fn wait_for_subscribers(&self, timeout: Duration) -> Result<bool, TransportError> {
         let deadline = Instant::now() + timeout;
-        let listener = self
-            .publisher
-            .matching_listener()
-            .wait()
-            .map_err(|e| TransportError::Port {
-                service: self.key.clone(),
-                port: "zenoh matching listener",
-                reason: e.to_string(),
-            })?;
+        let listener =
+            self.publisher
+                .matching_listener()
+                .wait()
+                .map_err(|e| TransportError::Port {
+                    service: self.key.clone(),
+                    port: "zenoh matching listener",
+                    reason: e.to_string(),
+                })?;
         // Checked after the listener exists: a match before it is not reported by it.
         if self.has_subscribers() {
             return Ok(true);
