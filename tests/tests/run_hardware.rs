@@ -17,16 +17,14 @@
 #[path = "support/run.rs"]
 mod support;
 
-use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use support::*;
 
 /// An emulator process whose stderr lines arrive on a channel.
 struct Emulator {
     child: Child,
-    lines: mpsc::Receiver<String>,
+    lines: StderrLines,
 }
 
 impl Emulator {
@@ -38,30 +36,13 @@ impl Emulator {
             .stderr(Stdio::piped())
             .spawn()
             .expect("starting coop emulate");
-        let err = child.stderr.take().unwrap();
-        let (tx, lines) = mpsc::channel();
-        std::thread::spawn(move || {
-            for line in BufReader::new(err).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
+        let lines = StderrLines::of(&mut child);
         Emulator { child, lines }
     }
 
     /// Waits (bounded) for a stderr line containing `text`.
-    fn wait_line(&self, text: &str) -> String {
-        let end = Instant::now() + Duration::from_secs(20);
-        let mut seen = Vec::new();
-        loop {
-            let left = end.saturating_duration_since(Instant::now());
-            match self.lines.recv_timeout(left) {
-                Ok(l) if l.contains(text) => return l,
-                Ok(l) => seen.push(l),
-                Err(_) => panic!("emulator said no {text:?} within 20 s: {seen:?}"),
-            }
-        }
+    fn wait_line(&mut self, text: &str) -> String {
+        self.lines.wait_line(text, Duration::from_secs(20))
     }
 }
 
@@ -81,7 +62,7 @@ fn e2_runs_on_the_fci_and_radio_emulators() {
     // The rigid-body plant, the agent's own model: with the joints' drives (`coop emulate
     // panda`'s default, the real arm's motor inertia and friction) the E2 agent commands 177 N m
     // on joint 2 at t = 0.15 s, beyond its 174 N m input bound, and stops (open, issue 13).
-    let panda = Emulator::start(&[
+    let mut panda = Emulator::start(&[
         "panda",
         "--port",
         "0",
@@ -100,7 +81,7 @@ fn e2_runs_on_the_fci_and_radio_emulators() {
     // The robot's point starts where the scenario's q0 puts it: axle 3 cm behind, heading +x.
     let (x0, y0) = (-0.243 - 0.03, -0.3);
     let start = format!("{x0},{y0},0");
-    let elisa = Emulator::start(&[
+    let mut elisa = Emulator::start(&[
         "elisa3",
         "--socket",
         socket.to_str().unwrap(),

@@ -32,6 +32,18 @@ fn shared_dir(tag: &str) -> PathBuf {
 /// `place[i]`, host j listening on `listen[j]` and connecting to the hosts before it.
 fn across_hosts(base: &str, place: &[usize], listen: &[String], dir: &Path) -> PathBuf {
     let text = std::fs::read_to_string(scenario(base)).unwrap();
+    let file = Path::new(base).file_name().unwrap().to_str().unwrap();
+    across_hosts_text(file, &text, place, listen, dir)
+}
+
+/// [`across_hosts`] of scenario `text`, written to `dir/file`.
+fn across_hosts_text(
+    file: &str,
+    text: &str,
+    place: &[usize],
+    listen: &[String],
+    dir: &Path,
+) -> PathBuf {
     let mut out = String::new();
     let mut agent = 0;
     let mut in_agents = false;
@@ -48,7 +60,7 @@ fn across_hosts(base: &str, place: &[usize], listen: &[String], dir: &Path) -> P
             agent += 1;
         }
     }
-    assert_eq!(agent, place.len(), "{base} has {agent} agents");
+    assert_eq!(agent, place.len(), "{file} has {agent} agents");
     for (j, l) in listen.iter().enumerate() {
         out.push_str(&format!(
             "\n[[hosts]]\nname = \"h{j}\"\nlisten = [\"{l}\"]\n"
@@ -58,7 +70,7 @@ fn across_hosts(base: &str, place: &[usize], listen: &[String], dir: &Path) -> P
             out.push_str(&format!("connect = [{}]\n", before.join(", ")));
         }
     }
-    let path = dir.join(Path::new(base).file_name().unwrap());
+    let path = dir.join(file);
     std::fs::write(&path, out).unwrap();
     path
 }
@@ -655,5 +667,151 @@ fn tls_hosts_run_together() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// E3 across three hosts in real time: the Panda on host h0 over FCI to `coop emulate panda`,
+/// the Elisa-3 on host h1 over the radio base station `coop emulate elisa3`, and a point mass on
+/// host h2 coupled to the Elisa-3, each emulator in its robot's host (the Panda's FCI is that
+/// namespace's loopback). The run finishes on every host, every link is passive from its two
+/// ends, and both edges close in like `coop sim`'s run of the same file.
+#[test]
+fn three_hosts_run_e3_on_the_robot_emulators() {
+    let hosts = match Hosts::create("e3", 3) {
+        Ok(h) => h,
+        Err(e) if skip_outside_ci(&e) => return,
+        Err(e) => panic!("{e}"),
+    };
+    let dir = shared_dir("e3");
+    // The rigid plant, the agent's own model (issue 13: on the drives plant the agent asks
+    // beyond its bound, see run_hardware.rs).
+    let mut panda = hosts.spawn(
+        0,
+        &coop(),
+        &[
+            "emulate",
+            "panda",
+            "--port",
+            "1337",
+            "--version",
+            "5",
+            "--drives",
+            "rigid",
+        ],
+    );
+    let mut panda_out = StderrLines::of(&mut panda);
+    panda_out.wait_line("listening on", Duration::from_secs(20));
+    let socket = dir.join("elisa3.sock");
+    let (x0, y0) = (-0.243 - 0.03, -0.3);
+    let start = format!("{x0},{y0},0");
+    let mut elisa = hosts.spawn(
+        1,
+        &coop(),
+        &[
+            "emulate",
+            "elisa3",
+            "--socket",
+            socket.to_str().unwrap(),
+            "--robots",
+            "3533",
+            "--start",
+            &start,
+        ],
+    );
+    let mut elisa_out = StderrLines::of(&mut elisa);
+    elisa_out.wait_line("base station with robots", Duration::from_secs(20));
+
+    let text = std::fs::read_to_string(scenario("paper-e3-delay-loss.toml"))
+        .unwrap()
+        .replacen(
+            "name = \"panda\"\n",
+            "name = \"panda\"\nbackend = { kind = \"panda-fci\", robot = \"127.0.0.1:1337\", protocol = \"v5\" }\n",
+            1,
+        )
+        .replacen(
+            "name = \"elisa3\"\n",
+            &format!(
+                "name = \"elisa3\"\nbackend = {{ kind = \"elisa3\", station = \"{}\", address = 3533, origin = [{x0}, {y0}, 0.0], watchdog_ms = 250.0 }}\n",
+                socket.display()
+            ),
+            1,
+        )
+        + "\n[[agents]]\nname = \"pm\"\nmodel = \"point-mass\"\nq0 = [0.1, -0.6]\n\
+           ida_pbc = { kv = [2.0, 2.0] }\nr_pbc = { lambda = 1.0, gamma = 3.0, mz = [0.05, 0.05] }\n\
+           \n[[edges]]\na = \"elisa3\"\nb = \"pm\"\ngain = [2.5, 2.5]\n";
+    let listen: Vec<String> = hosts
+        .addrs
+        .iter()
+        .map(|a| format!("tcp/{a}:7447"))
+        .collect();
+    let sc = across_hosts_text("e3-three-hosts.toml", &text, &[0, 1, 2], &listen, &dir);
+    let runs: Vec<_> = (0..3)
+        .map(|i| start_real_time(&hosts, i, &sc, &dir, "5"))
+        .collect();
+    for (i, c) in runs.into_iter().enumerate() {
+        let (ok, err) = finish(c, &format!("h{i}"), Duration::from_secs(120));
+        assert!(ok, "host h{i} failed: {err}");
+    }
+    let joined = dir.join("joined.json");
+    let out = Command::new(coop())
+        .arg("join")
+        .args((0..3).map(|i| dir.join(format!("h{i}.json"))))
+        .arg("--summary")
+        .arg(&joined)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j = json(&joined);
+    assert_eq!(
+        j["run"]["joined_hosts"],
+        serde_json::json!(["h0", "h1", "h2"])
+    );
+    let links = j["links"].as_array().unwrap();
+    assert_eq!(links.len(), 4, "{links:?}");
+    for l in links {
+        let (e_in, e_out) = (
+            l["energy_in_j"].as_f64().unwrap(),
+            l["energy_out_j"].as_f64().unwrap(),
+        );
+        assert!(e_out <= e_in + 1e-12, "link created energy: {l}");
+        assert_eq!(l["packets_unaccounted"].as_u64(), Some(0), "{l}");
+    }
+    assert!(j["energy"]["channel_min_j"].as_f64().unwrap() >= -1e-9);
+    let (sim_json, _) = sim(&sc, &dir, "5");
+    let s = json(&sim_json);
+    // Start: panda-elisa3 0.30 m, elisa3-pm 0.46 m; coop sim after 5 s: 0.074 m and 0.087 m.
+    // The emulated Elisa-3 drives quantised wheel speeds over a 100 Hz radio and the Panda's
+    // loop keeps real time on a shared machine: each edge closes in to within 0.1 m of the
+    // simulator's error and to less than half its start.
+    for (e, start) in j["edges"].as_array().unwrap().iter().zip([0.30, 0.46]) {
+        let err = e["error_final_m"].as_f64().unwrap();
+        let want = s["edges"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|x| x["a"] == e["a"] && x["b"] == e["b"])
+            .unwrap()["error_final_m"]
+            .as_f64()
+            .unwrap();
+        println!(
+            "edge {}-{}: {err:.4} m after 5 s across three hosts, coop sim {want:.4} m",
+            e["a"], e["b"]
+        );
+        assert!(
+            err < 0.5 * start && (err - want).abs() < 0.1,
+            "edge {e}: {err} m, coop sim {want} m"
+        );
+    }
+    drop((panda_out, elisa_out));
+    let _ = panda.kill();
+    let _ = elisa.kill();
+    let _ = panda.wait();
+    let _ = elisa.wait();
+    hosts.kill_all(0);
+    hosts.kill_all(1);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -46,11 +46,59 @@ pub fn scenario(name: &str) -> PathBuf {
     repo().join("scenarios").join(name)
 }
 
+/// A child's stderr line by line, read on a thread of its own (the child never blocks on a full
+/// pipe), every line kept.
+pub struct StderrLines {
+    lines: mpsc::Receiver<String>,
+    pub seen: Vec<String>,
+}
+
+impl StderrLines {
+    /// Takes over `child`'s piped stderr.
+    pub fn of(child: &mut Child) -> Self {
+        let err = child.stderr.take().expect("the child's stderr is piped");
+        let (tx, rx) = mpsc::channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(err).lines().map_while(Result::ok) {
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        Self {
+            lines: rx,
+            seen: Vec::new(),
+        }
+    }
+
+    /// Waits (bounded) for a line containing `text`.
+    pub fn wait_line(&mut self, text: &str, timeout: Duration) -> String {
+        let end = Instant::now() + timeout;
+        loop {
+            let left = end.saturating_duration_since(Instant::now());
+            match self.next(left) {
+                Some(l) if l.contains(text) => return l,
+                Some(_) => {}
+                None => panic!(
+                    "no line with {text:?} within {timeout:?}; got {:?}",
+                    self.seen
+                ),
+            }
+        }
+    }
+
+    /// The next line within `timeout` (kept), or None.
+    pub fn next(&mut self, timeout: Duration) -> Option<String> {
+        let l = self.lines.recv_timeout(timeout).ok()?;
+        self.seen.push(l.clone());
+        Some(l)
+    }
+}
+
 /// A `coop run` whose stderr lines arrive on a channel.
 pub struct Launch {
     pub child: Child,
-    lines: mpsc::Receiver<String>,
-    pub stderr: Vec<String>,
+    out: StderrLines,
 }
 
 impl Launch {
@@ -62,40 +110,13 @@ impl Launch {
             .stderr(Stdio::piped())
             .spawn()
             .expect("starting coop run");
-        let err = child.stderr.take().unwrap();
-        let (tx, rx) = mpsc::channel();
-        std::thread::spawn(move || {
-            for line in BufReader::new(err).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-        Self {
-            child,
-            lines: rx,
-            stderr: Vec::new(),
-        }
+        let out = StderrLines::of(&mut child);
+        Self { child, out }
     }
 
     /// Waits (bounded) for a stderr line containing `text`.
     pub fn wait_line(&mut self, text: &str, timeout: Duration) -> String {
-        let end = Instant::now() + timeout;
-        loop {
-            let left = end.saturating_duration_since(Instant::now());
-            match self.lines.recv_timeout(left) {
-                Ok(l) => {
-                    self.stderr.push(l.clone());
-                    if l.contains(text) {
-                        return l;
-                    }
-                }
-                Err(_) => panic!(
-                    "no line with {text:?} within {timeout:?}; got {:?}",
-                    self.stderr
-                ),
-            }
-        }
+        self.out.wait_line(text, timeout)
     }
 
     /// Waits (bounded) for the launcher to exit; returns its status and all its stderr.
@@ -109,18 +130,14 @@ impl Launch {
                 let _ = self.child.kill();
                 panic!(
                     "coop run did not exit within {timeout:?}: {:?}",
-                    self.stderr
+                    self.out.seen
                 );
             }
             // Bounded wait on the reader channel, not a sleep: lines or a 20 ms timeout.
-            if let Ok(l) = self.lines.recv_timeout(Duration::from_millis(20)) {
-                self.stderr.push(l);
-            }
+            self.out.next(Duration::from_millis(20));
         };
-        while let Ok(l) = self.lines.recv_timeout(Duration::from_millis(200)) {
-            self.stderr.push(l);
-        }
-        (status, self.stderr.join("\n"))
+        while self.out.next(Duration::from_millis(200)).is_some() {}
+        (status, self.out.seen.join("\n"))
     }
 
     /// The pid of the launcher's child whose command line contains every one of `words`.
