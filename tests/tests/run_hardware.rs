@@ -78,39 +78,16 @@ fn e2_runs_on_the_fci_and_radio_emulators() {
         .and_then(|rest| rest.split(',').next())
         .unwrap()
         .to_string();
-    // The robot's point starts where the scenario's q0 puts it: axle 3 cm behind, heading +x.
-    let (x0, y0) = (-0.243 - 0.03, -0.3);
-    let start = format!("{x0},{y0},0");
-    let mut elisa = Emulator::start(&[
-        "elisa3",
-        "--socket",
-        socket.to_str().unwrap(),
-        "--robots",
-        "3533",
-        "--start",
-        &start,
-    ]);
+    let args = elisa3_emulator_args(&socket);
+    let mut elisa = Emulator::start(&args.iter().map(String::as_str).collect::<Vec<_>>());
     elisa.wait_line("base station with robots");
 
     // The canonical E2 file with each agent's robot named.
-    let text = std::fs::read_to_string(scenario("paper-e2-leaderless.toml")).unwrap();
-    let text = text
-        .replacen(
-            "name = \"panda\"\n",
-            &format!(
-                "name = \"panda\"\nbackend = {{ kind = \"panda-fci\", robot = \"{addr}\", protocol = \"v5\" }}\n"
-            ),
-            1,
-        )
-        .replacen(
-            "name = \"elisa3\"\n",
-            &format!(
-                "name = \"elisa3\"\nbackend = {{ kind = \"elisa3\", station = \"{}\", address = 3533, origin = [{x0}, {y0}, 0.0], watchdog_ms = 250.0 }}\n",
-                socket.display()
-            ),
-            1,
-        );
-    assert!(text.contains("panda-fci") && text.contains("kind = \"elisa3\""));
+    let text = with_emulated_robots(
+        &std::fs::read_to_string(scenario("paper-e2-leaderless.toml")).unwrap(),
+        &addr,
+        &socket,
+    );
     let sc = dir.join("e2-hw.toml");
     std::fs::write(&sc, text).unwrap();
     let summary = dir.join("hw.json");

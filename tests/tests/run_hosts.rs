@@ -12,7 +12,7 @@ mod hosts;
 mod support;
 
 use coop_record::RecordedRun;
-use hosts::{skip_outside_ci, Hosts};
+use hosts::Hosts;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -97,14 +97,13 @@ fn sim(sc: &Path, dir: &Path, duration: &str) -> (PathBuf, PathBuf) {
     (json, mcap)
 }
 
-/// `coop join` of the two hosts' summaries `dir/h0.json` and `dir/h1.json` into
+/// `coop join` of the summaries `dir/h0.json` .. `dir/h<n-1>.json` of `n` hosts into
 /// `dir/joined.json`, which it returns.
-fn join_two_hosts(dir: &Path) -> PathBuf {
+fn join_hosts(dir: &Path, n: usize) -> PathBuf {
     let joined = dir.join("joined.json");
     let out = Command::new(coop())
         .arg("join")
-        .arg(dir.join("h0.json"))
-        .arg(dir.join("h1.json"))
+        .args((0..n).map(|i| dir.join(format!("h{i}.json"))))
         .arg("--summary")
         .arg(&joined)
         .output()
@@ -162,17 +161,11 @@ fn assert_same_tracks(sim_mcap: &Path, run_mcap: &Path, samples: usize) {
 /// other's services.
 #[test]
 fn two_hosts_lockstep_equal_sim_to_the_bit() {
-    let hosts = match Hosts::create("ls", 2) {
-        Ok(h) => h,
-        Err(e) if skip_outside_ci(&e) => return,
-        Err(e) => panic!("{e}"),
+    let Some(hosts) = Hosts::create_or_skip("ls", 2) else {
+        return;
     };
     let dir = shared_dir("lockstep");
-    let listen: Vec<String> = hosts
-        .addrs
-        .iter()
-        .map(|a| format!("tcp/{a}:7447"))
-        .collect();
+    let listen = hosts.tcp_endpoints(7447);
     let sc = across_hosts("paper-s3-delay-loss-rpbc.toml", &[0, 1], &listen, &dir);
     let (sim_json, sim_mcap) = sim(&sc, &dir, "1.5");
     let mut children = Vec::new();
@@ -289,17 +282,11 @@ fn every_host_here_lockstep_equals_sim_to_the_bit() {
 /// its two ends (what the sender sent is what the receiving emulator counted, none created).
 #[test]
 fn two_hosts_real_time_ledger_from_both_ends() {
-    let hosts = match Hosts::create("rt", 2) {
-        Ok(h) => h,
-        Err(e) if skip_outside_ci(&e) => return,
-        Err(e) => panic!("{e}"),
+    let Some(hosts) = Hosts::create_or_skip("rt", 2) else {
+        return;
     };
     let dir = shared_dir("realtime");
-    let listen: Vec<String> = hosts
-        .addrs
-        .iter()
-        .map(|a| format!("tcp/{a}:7447"))
-        .collect();
+    let listen = hosts.tcp_endpoints(7447);
     let sc = across_hosts("paper-s2-rpbc-two-arms.toml", &[0, 1], &listen, &dir);
     let mut children: Vec<std::process::Child> = Vec::new();
     for i in 0..2 {
@@ -347,7 +334,7 @@ fn two_hosts_real_time_ledger_from_both_ends() {
         let (ok, err) = finish(c, &format!("h{i}"), Duration::from_secs(120));
         assert!(ok, "host h{i} failed: {err}");
     }
-    let joined = join_two_hosts(&dir);
+    let joined = join_hosts(&dir, 2);
     let j = json(&joined);
     // Converging like the simulator: the formation error after 4 s within 20 % (and 1 cm) of
     // `coop sim`'s at the same time.
@@ -529,17 +516,11 @@ fn start_real_time(
 /// left, stops in order and still writes its summary; the run fails.
 #[test]
 fn a_killed_host_is_named_and_the_other_finishes() {
-    let hosts = match Hosts::create("kh", 2) {
-        Ok(h) => h,
-        Err(e) if skip_outside_ci(&e) => return,
-        Err(e) => panic!("{e}"),
+    let Some(hosts) = Hosts::create_or_skip("kh", 2) else {
+        return;
     };
     let dir = shared_dir("killed");
-    let listen: Vec<String> = hosts
-        .addrs
-        .iter()
-        .map(|a| format!("tcp/{a}:7447"))
-        .collect();
+    let listen = hosts.tcp_endpoints(7447);
     let sc = across_hosts("paper-s2-rpbc-two-arms.toml", &[0, 1], &listen, &dir);
     let mut h0 = start_real_time(&hosts, 0, &sc, &dir, "6");
     let mut h1 = start_real_time(&hosts, 1, &sc, &dir, "6");
@@ -597,17 +578,11 @@ fn a_killed_host_is_named_and_the_other_finishes() {
 /// no link creates energy, and the sender's count covers what the receiver counted.
 #[test]
 fn a_short_partition_is_survived() {
-    let hosts = match Hosts::create("pt", 2) {
-        Ok(h) => h,
-        Err(e) if skip_outside_ci(&e) => return,
-        Err(e) => panic!("{e}"),
+    let Some(hosts) = Hosts::create_or_skip("pt", 2) else {
+        return;
     };
     let dir = shared_dir("partition");
-    let listen: Vec<String> = hosts
-        .addrs
-        .iter()
-        .map(|a| format!("tcp/{a}:7447"))
-        .collect();
+    let listen = hosts.tcp_endpoints(7447);
     let sc = across_hosts("paper-s2-rpbc-two-arms.toml", &[0, 1], &listen, &dir);
     let h0 = start_real_time(&hosts, 0, &sc, &dir, "5");
     let h1 = start_real_time(&hosts, 1, &sc, &dir, "5");
@@ -619,7 +594,7 @@ fn a_short_partition_is_survived() {
         let (ok, err) = finish(c, &format!("h{i}"), Duration::from_secs(60));
         assert!(ok, "host h{i} failed: {err}");
     }
-    let joined = join_two_hosts(&dir);
+    let joined = join_hosts(&dir, 2);
     for l in json(&joined)["links"].as_array().unwrap() {
         let (e_in, e_out) = (
             l["energy_in_j"].as_f64().unwrap(),
@@ -677,10 +652,8 @@ fn tls_hosts_run_together() {
 /// ends, and both edges close in like `coop sim`'s run of the same file.
 #[test]
 fn three_hosts_run_e3_on_the_robot_emulators() {
-    let hosts = match Hosts::create("e3", 3) {
-        Ok(h) => h,
-        Err(e) if skip_outside_ci(&e) => return,
-        Err(e) => panic!("{e}"),
+    let Some(hosts) = Hosts::create_or_skip("e3", 3) else {
+        return;
     };
     let dir = shared_dir("e3");
     // The rigid plant, the agent's own model (issue 13: on the drives plant the agent asks
@@ -702,48 +675,24 @@ fn three_hosts_run_e3_on_the_robot_emulators() {
     let mut panda_out = StderrLines::of(&mut panda);
     panda_out.wait_line("listening on", Duration::from_secs(20));
     let socket = dir.join("elisa3.sock");
-    let (x0, y0) = (-0.243 - 0.03, -0.3);
-    let start = format!("{x0},{y0},0");
+    let mut args = vec!["emulate".to_string()];
+    args.extend(elisa3_emulator_args(&socket));
     let mut elisa = hosts.spawn(
         1,
         &coop(),
-        &[
-            "emulate",
-            "elisa3",
-            "--socket",
-            socket.to_str().unwrap(),
-            "--robots",
-            "3533",
-            "--start",
-            &start,
-        ],
+        &args.iter().map(String::as_str).collect::<Vec<_>>(),
     );
     let mut elisa_out = StderrLines::of(&mut elisa);
     elisa_out.wait_line("base station with robots", Duration::from_secs(20));
 
-    let text = std::fs::read_to_string(scenario("paper-e3-delay-loss.toml"))
-        .unwrap()
-        .replacen(
-            "name = \"panda\"\n",
-            "name = \"panda\"\nbackend = { kind = \"panda-fci\", robot = \"127.0.0.1:1337\", protocol = \"v5\" }\n",
-            1,
-        )
-        .replacen(
-            "name = \"elisa3\"\n",
-            &format!(
-                "name = \"elisa3\"\nbackend = {{ kind = \"elisa3\", station = \"{}\", address = 3533, origin = [{x0}, {y0}, 0.0], watchdog_ms = 250.0 }}\n",
-                socket.display()
-            ),
-            1,
-        )
-        + "\n[[agents]]\nname = \"pm\"\nmodel = \"point-mass\"\nq0 = [0.1, -0.6]\n\
+    let text = with_emulated_robots(
+        &std::fs::read_to_string(scenario("paper-e3-delay-loss.toml")).unwrap(),
+        "127.0.0.1:1337",
+        &socket,
+    ) + "\n[[agents]]\nname = \"pm\"\nmodel = \"point-mass\"\nq0 = [0.1, -0.6]\n\
            ida_pbc = { kv = [2.0, 2.0] }\nr_pbc = { lambda = 1.0, gamma = 3.0, mz = [0.05, 0.05] }\n\
            \n[[edges]]\na = \"elisa3\"\nb = \"pm\"\ngain = [2.5, 2.5]\n";
-    let listen: Vec<String> = hosts
-        .addrs
-        .iter()
-        .map(|a| format!("tcp/{a}:7447"))
-        .collect();
+    let listen = hosts.tcp_endpoints(7447);
     let sc = across_hosts_text("e3-three-hosts.toml", &text, &[0, 1, 2], &listen, &dir);
     let runs: Vec<_> = (0..3)
         .map(|i| start_real_time(&hosts, i, &sc, &dir, "5"))
@@ -752,20 +701,7 @@ fn three_hosts_run_e3_on_the_robot_emulators() {
         let (ok, err) = finish(c, &format!("h{i}"), Duration::from_secs(120));
         assert!(ok, "host h{i} failed: {err}");
     }
-    let joined = dir.join("joined.json");
-    let out = Command::new(coop())
-        .arg("join")
-        .args((0..3).map(|i| dir.join(format!("h{i}.json"))))
-        .arg("--summary")
-        .arg(&joined)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let j = json(&joined);
+    let j = json(&join_hosts(&dir, 3));
     assert_eq!(
         j["run"]["joined_hosts"],
         serde_json::json!(["h0", "h1", "h2"])

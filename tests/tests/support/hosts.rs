@@ -153,6 +153,26 @@ impl Drop for Hosts {
     }
 }
 
+impl Hosts {
+    /// [`Hosts::create`], or None for a test to skip where namespaces cannot be made (outside
+    /// CI only: in CI it panics, saying why).
+    pub fn create_or_skip(tag: &str, count: usize) -> Option<Self> {
+        match Self::create(tag, count) {
+            Ok(h) => Some(h),
+            Err(e) if skip_outside_ci(&e) => None,
+            Err(e) => panic!("{e}"),
+        }
+    }
+
+    /// Every host's Zenoh endpoint `tcp/<its address>:port`, host i at i.
+    pub fn tcp_endpoints(&self, port: u16) -> Vec<String> {
+        self.addrs
+            .iter()
+            .map(|a| format!("tcp/{a}:{port}"))
+            .collect()
+    }
+}
+
 /// Whether a test that cannot make namespaces may skip: outside CI only.
 pub fn skip_outside_ci(why: &str) -> bool {
     if std::env::var_os("CI").is_some() {

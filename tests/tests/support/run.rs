@@ -183,3 +183,47 @@ pub fn json(path: &Path) -> serde_json::Value {
     )
     .unwrap()
 }
+
+/// Where the E2/E3 files' Elisa-3 starts on the emulated floor: its point (`q0`) with the axle
+/// 3 cm behind, heading +x.
+pub const ELISA3_AXLE: (f64, f64) = (-0.243 - 0.03, -0.3);
+
+/// The arguments of `coop emulate elisa3` for the E2/E3 Elisa-3 (address 3533) on `socket`.
+pub fn elisa3_emulator_args(socket: &Path) -> Vec<String> {
+    let (x0, y0) = ELISA3_AXLE;
+    [
+        "elisa3",
+        "--socket",
+        &socket.display().to_string(),
+        "--robots",
+        "3533",
+        "--start",
+        &format!("{x0},{y0},0"),
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
+/// An E2/E3 scenario `text` with its agents `panda` and `elisa3` on their robots: the Panda
+/// over FCI v5 at `fci` (`host:port`), the Elisa-3 on the base station at `socket`.
+pub fn with_emulated_robots(text: &str, fci: &str, socket: &Path) -> String {
+    let (x0, y0) = ELISA3_AXLE;
+    let text = text
+        .replacen(
+            "name = \"panda\"\n",
+            &format!(
+                "name = \"panda\"\nbackend = {{ kind = \"panda-fci\", robot = \"{fci}\", protocol = \"v5\" }}\n"
+            ),
+            1,
+        )
+        .replacen(
+            "name = \"elisa3\"\n",
+            &format!(
+                "name = \"elisa3\"\nbackend = {{ kind = \"elisa3\", station = \"{}\", address = 3533, origin = [{x0}, {y0}, 0.0], watchdog_ms = 250.0 }}\n",
+                socket.display()
+            ),
+            1,
+        );
+    assert!(text.contains("panda-fci") && text.contains("kind = \"elisa3\""));
+    text
+}
