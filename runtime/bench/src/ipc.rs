@@ -26,6 +26,7 @@ use coop_transport::{RunId, ServiceNames, TransportNode};
 use super::error::BenchError;
 use super::ipc_links::{CoopEndpoint, Endpoint, Probe, RawEndpoint, SocketEndpoint};
 use super::output::{self, LogEntry, PlotSeries};
+use super::veth::{PeerPlace, Veth};
 use super::{progress, table};
 
 /// How a receiver learns that a message arrived.
@@ -115,6 +116,13 @@ pub struct IpcArgs {
     pub hist: Option<PathBuf>,
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Run the peer in a network namespace of its own, joined to this one by a veth pair, so
+    /// that the links cross a network as between two hosts (root; udp, zenoh and coop-zenoh).
+    #[arg(long)]
+    pub across_veth: bool,
+    /// Where the peer runs (set by `run` from `--across-veth`).
+    #[arg(skip)]
+    pub place: PeerPlace,
 }
 
 /// Arguments of the hidden peer.
@@ -137,6 +145,9 @@ pub struct IpcPeerArgs {
     /// The driver's socket address (UDS path, UDP port, or the TCP port of its Zenoh session).
     #[arg(long)]
     pub driver_addr: Option<String>,
+    /// The driver's IP address (UDP and Zenoh).
+    #[arg(long, default_value = "127.0.0.1")]
+    pub driver_ip: String,
 }
 
 /// One link's results; part of the JSON schema.
@@ -161,6 +172,9 @@ pub struct IpcReport {
     pub machine: MachineFacts,
     pub rt_driver: RtReport,
     pub links: Vec<IpcLinkResult>,
+    /// The peer ran in its own network namespace behind a veth pair (`--across-veth`).
+    #[serde(default)]
+    pub across_veth: bool,
     /// p50 and p99 of each link's round trip divided by raw iceoryx2's, when both ran.
     pub round_trip_ratio_vs_iceoryx2: Vec<(Link, f64, f64)>,
 }
@@ -272,8 +286,16 @@ fn spawn_peer(
     };
     let exe = std::env::current_exe()
         .map_err(|e| peer_err(format!("cannot find own executable: {e}")))?;
-    let mut cmd = Command::new(exe);
+    let mut cmd = match &args.place.netns {
+        Some(ns) => {
+            let mut c = Command::new("ip");
+            c.args(["netns", "exec", ns]).arg(exe);
+            c
+        }
+        None => Command::new(exe),
+    };
     cmd.args(["bench", "ipc-peer", "--link", link.name()])
+        .args(["--driver-ip", &args.place.driver_ip])
         .args(["--payload", &args.payload.to_string()])
         .args([
             "--wake",
@@ -379,14 +401,18 @@ fn measure_link<const PAD: usize>(
             (result, child)
         }
         Link::Udp => {
-            let sock = std::net::UdpSocket::bind("127.0.0.1:0").map_err(|e| BenchError::Link {
-                transport: "udp".into(),
-                reason: e.to_string(),
-            })?;
+            let place = &args.place;
+            let sock =
+                std::net::UdpSocket::bind(format!("{}:0", place.driver_ip)).map_err(|e| {
+                    BenchError::Link {
+                        transport: "udp".into(),
+                        reason: e.to_string(),
+                    }
+                })?;
             let port = sock.local_addr().map(|a| a.port()).unwrap_or(0);
             let (child, peer) = spawn_peer(args, link, &run, Some(port.to_string()))?;
             let r = sock
-                .connect(format!("127.0.0.1:{peer}"))
+                .connect(format!("{}:{peer}", place.peer_ip))
                 .and_then(|_| sock.set_nonblocking(true))
                 .map_err(|e| BenchError::Link {
                     transport: "udp".into(),
@@ -399,8 +425,9 @@ fn measure_link<const PAD: usize>(
         }
         Link::CoopZenoh | Link::Zenoh => {
             // This end subscribes first: the peer says READY once it sees that.
-            let port = super::ipc_zenoh::free_port()?;
-            let zn = super::ipc_zenoh::open(&run, true, port)?;
+            let ip = &args.place.driver_ip;
+            let port = super::ipc_zenoh::free_port(ip)?;
+            let zn = super::ipc_zenoh::open(&run, true, ip, port)?;
             if link == Link::CoopZenoh {
                 let mut ep =
                     super::ipc_zenoh::CoopZenohEndpoint::open(zn, "bench/ping", "bench/pong")?;
@@ -487,8 +514,9 @@ fn run_peer<const PAD: usize>(args: &IpcPeerArgs) -> Result<(), BenchError> {
             r
         }
         Link::Udp => {
-            let sock = std::net::UdpSocket::bind("127.0.0.1:0").map_err(link_err)?;
-            sock.connect(format!("127.0.0.1:{driver}"))
+            // Any local address: the route to the driver picks loopback or the veth.
+            let sock = std::net::UdpSocket::bind("0.0.0.0:0").map_err(link_err)?;
+            sock.connect(format!("{}:{driver}", args.driver_ip))
                 .map_err(link_err)?;
             sock.set_nonblocking(true).map_err(link_err)?;
             println!("READY {}", sock.local_addr().map_err(link_err)?.port());
@@ -499,7 +527,7 @@ fn run_peer<const PAD: usize>(args: &IpcPeerArgs) -> Result<(), BenchError> {
                 arg: "--driver-addr",
                 reason: format!("{driver:?} is not a TCP port"),
             })?;
-            let zn = super::ipc_zenoh::open(&run, false, port)?;
+            let zn = super::ipc_zenoh::open(&run, false, &args.driver_ip, port)?;
             if args.link == Link::CoopZenoh {
                 let mut ep =
                     super::ipc_zenoh::CoopZenohEndpoint::open(zn, "bench/pong", "bench/ping")?;
@@ -557,6 +585,29 @@ pub fn run(args: &IpcArgs) -> Result<IpcReport, BenchError> {
             reason: "need at least one round trip and one link".into(),
         });
     }
+    // Across a veth only the network links make sense: shared memory and Unix sockets do not
+    // cross network namespaces' boundaries (they are not networks).
+    let veth = if args.across_veth {
+        if let Some(l) = args
+            .links
+            .iter()
+            .find(|l| !matches!(l, Link::Udp | Link::Zenoh | Link::CoopZenoh))
+        {
+            return Err(BenchError::Argument {
+                arg: "--across-veth",
+                reason: format!(
+                    "link {} does not cross a network: use udp, zenoh or coop-zenoh",
+                    l.name()
+                ),
+            });
+        }
+        Some(Veth::create()?)
+    } else {
+        None
+    };
+    let mut placed = args.clone();
+    placed.place = veth.as_ref().map(Veth::place).unwrap_or_default();
+    let args = &placed;
     set_log_level(LogLevel::Error);
     let machine = MachineFacts::read();
     let session = coop_rt::apply(&rt_request(args.wake, args.cpu, args.priority, args.pm_qos));
@@ -614,6 +665,7 @@ pub fn run(args: &IpcArgs) -> Result<IpcReport, BenchError> {
         machine,
         rt_driver: session.report.clone(),
         links,
+        across_veth: args.across_veth,
         round_trip_ratio_vs_iceoryx2: ratios,
     };
 
@@ -736,6 +788,8 @@ pub(crate) fn raw_iceoryx2_round_trips(
         json: None,
         hist: None,
         plot: None,
+        across_veth: false,
+        place: PeerPlace::default(),
     };
     let bar = indicatif::ProgressBar::hidden();
     measure_link::<96>(&args, Link::Iceoryx2, &bar, 0).map(|m| m.rtt)

@@ -20,17 +20,22 @@ fn err(transport: &str, e: impl std::fmt::Display) -> BenchError {
     }
 }
 
-/// A free TCP port on 127.0.0.1 for the driver's session to listen on.
-pub fn free_port() -> Result<u16, BenchError> {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").map_err(|e| err("zenoh", e))?;
+/// A free TCP port on `ip` for the driver's session to listen on.
+pub fn free_port(ip: &str) -> Result<u16, BenchError> {
+    let l = std::net::TcpListener::bind(format!("{ip}:0")).map_err(|e| err("zenoh", e))?;
     l.local_addr()
         .map(|a| a.port())
         .map_err(|e| err("zenoh", e))
 }
 
-/// The session of one end: the driver listens on `port`, the peer connects to it.
-pub fn open(run: &RunId, driver: bool, port: u16) -> Result<ZenohNode, BenchError> {
-    let here = format!("tcp/127.0.0.1:{port}");
+/// The session of one end: the driver listens on `driver_ip:port`, the peer connects to it.
+pub fn open(
+    run: &RunId,
+    driver: bool,
+    driver_ip: &str,
+    port: u16,
+) -> Result<ZenohNode, BenchError> {
+    let here = format!("tcp/{driver_ip}:{port}");
     let endpoints = if driver {
         ZenohEndpoints {
             listen: vec![here],

@@ -13,6 +13,7 @@ pub mod output;
 pub mod progress;
 pub mod run_loop;
 pub mod table;
+pub mod veth;
 
 pub use error::BenchError;
 

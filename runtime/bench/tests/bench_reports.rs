@@ -159,6 +159,7 @@ fn ipc_report_round_trips_with_stable_fields() {
             link(Link::Uds),
             link(Link::Udp),
         ],
+        across_veth: false,
         round_trip_ratio_vs_iceoryx2: vec![(Link::Coop, 1.0, 1.0)],
     };
     let json = serde_json::to_value(&report).unwrap();
