@@ -674,7 +674,10 @@ fn three_hosts_run_e3_on_the_robot_emulators() {
     );
     let mut panda_out = StderrLines::of(&mut panda);
     panda_out.wait_line("listening on", Duration::from_secs(20));
-    let socket = dir.join("elisa3.sock");
+    // Not in `dir`: a Unix socket's path has at most 107 bytes, and a checkout's target folder
+    // may be deep. /run is shared by the hosts' mount namespaces (only /tmp and /dev/shm are
+    // private).
+    let socket = PathBuf::from(format!("/run/coop-e3-{}.sock", std::process::id()));
     let mut args = vec!["emulate".to_string()];
     args.extend(elisa3_emulator_args(&socket));
     let mut elisa = hosts.spawn(
@@ -749,5 +752,6 @@ fn three_hosts_run_e3_on_the_robot_emulators() {
     let _ = elisa.wait();
     hosts.kill_all(0);
     hosts.kill_all(1);
+    let _ = std::fs::remove_file(&socket);
     let _ = std::fs::remove_dir_all(&dir);
 }
