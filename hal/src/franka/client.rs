@@ -721,47 +721,8 @@ impl Robot {
         F: FnMut(&RobotState, Duration) -> Torques,
     {
         self.start_torque_control()?;
-        let result = self.torque_loop(&mut callback);
-        match result {
-            Ok(summary) => Ok(summary),
-            Err(e) => {
-                let _ = self.cancel_motion();
-                Err(e)
-            }
-        }
-    }
-
-    fn torque_loop<F>(&mut self, callback: &mut F) -> Result<ControlSummary, FrankaError>
-    where
-        F: FnMut(&RobotState, Duration) -> Torques,
-    {
-        loop {
-            let (state, period) = self.read_control()?;
-            let t0 = Instant::now();
-            let torques = match catch_unwind(AssertUnwindSafe(|| callback(&state, period))) {
-                Ok(t) => t,
-                Err(panic) => {
-                    let _ = self.cancel_motion();
-                    resume_unwind(panic)
-                }
-            };
-            self.write_control(&torques.tau_j, torques.finished)?;
-            let first = period.is_zero();
-            if !first {
-                if let Err(consecutive) = self.watchdog.record(t0.elapsed(), period) {
-                    return Err(FrankaError::DeadlineMissed {
-                        consecutive,
-                        budget_us: self.watchdog.config.budget.as_micros() as u64,
-                    });
-                }
-            }
-            if let Some(m) = self.motion.as_mut() {
-                m.summary.deadline_misses = self.watchdog.total_misses;
-            }
-            if torques.finished {
-                return self.finish_motion();
-            }
-        }
+        let result = self.cycle_loop(&mut callback);
+        self.stop_on_error(result)
     }
 
     /// Run a motion generator at the robot's 1 kHz: `callback(state, period)` returns the
@@ -777,43 +738,48 @@ impl Robot {
         F: FnMut(&RobotState, Duration) -> MotionStep,
     {
         self.start_motion(generator, controller)?;
-        let result = self.motion_loop(&mut callback);
-        match result {
-            Ok(summary) => Ok(summary),
-            Err(e) => {
-                let _ = self.cancel_motion();
-                Err(e)
-            }
-        }
+        let result = self.cycle_loop(&mut callback);
+        self.stop_on_error(result)
     }
 
-    fn motion_loop<F>(&mut self, callback: &mut F) -> Result<ControlSummary, FrankaError>
+    /// A started motion's result; after an error the motion is stopped (StopMove) first.
+    fn stop_on_error(
+        &mut self,
+        result: Result<ControlSummary, FrankaError>,
+    ) -> Result<ControlSummary, FrankaError> {
+        if result.is_err() {
+            let _ = self.cancel_motion();
+        }
+        result
+    }
+
+    /// The 1 kHz cycle of every motion: read the state, call back, send what it returned, let
+    /// the deadline watchdog judge the cycle, until the callback says finished. A panic in the
+    /// callback stops the motion and goes on unwinding.
+    fn cycle_loop<C, F>(&mut self, callback: &mut F) -> Result<ControlSummary, FrankaError>
     where
-        F: FnMut(&RobotState, Duration) -> MotionStep,
+        C: CycleCommand,
+        F: FnMut(&RobotState, Duration) -> C,
     {
         loop {
             let (state, period) = self.read_control()?;
             let t0 = Instant::now();
-            let step = match catch_unwind(AssertUnwindSafe(|| callback(&state, period))) {
-                Ok(t) => t,
+            let command = match catch_unwind(AssertUnwindSafe(|| callback(&state, period))) {
+                Ok(c) => c,
                 Err(panic) => {
                     let _ = self.cancel_motion();
                     resume_unwind(panic)
                 }
             };
-            self.write_motion(&step.target, step.tau.as_ref(), step.finished)?;
+            command.send(self)?;
+            // The first cycle has no period to be late against.
             if !period.is_zero() {
-                if let Err(consecutive) = self.watchdog.record(t0.elapsed(), period) {
-                    return Err(FrankaError::DeadlineMissed {
-                        consecutive,
-                        budget_us: self.watchdog.config.budget.as_micros() as u64,
-                    });
-                }
+                self.watchdog_record(t0.elapsed(), period)?;
             }
             if let Some(m) = self.motion.as_mut() {
                 m.summary.deadline_misses = self.watchdog.total_misses;
             }
-            if step.finished {
+            if command.finished() {
                 return self.finish_motion();
             }
         }
@@ -850,5 +816,29 @@ impl Drop for Robot {
         if self.motion.is_some() {
             let _ = self.cancel_motion();
         }
+    }
+}
+
+/// What a control callback returns each cycle: sent to the robot by [`Robot::cycle_loop`].
+trait CycleCommand {
+    fn send(&self, robot: &mut Robot) -> Result<(), FrankaError>;
+    fn finished(&self) -> bool;
+}
+
+impl CycleCommand for Torques {
+    fn send(&self, robot: &mut Robot) -> Result<(), FrankaError> {
+        robot.write_control(&self.tau_j, self.finished)
+    }
+    fn finished(&self) -> bool {
+        self.finished
+    }
+}
+
+impl CycleCommand for MotionStep {
+    fn send(&self, robot: &mut Robot) -> Result<(), FrankaError> {
+        robot.write_motion(&self.target, self.tau.as_ref(), self.finished)
+    }
+    fn finished(&self) -> bool {
+        self.finished
     }
 }
