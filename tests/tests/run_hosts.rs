@@ -28,6 +28,15 @@ fn shared_dir(tag: &str) -> PathBuf {
     d
 }
 
+/// `n` hosts on this machine's loopback: host j listens on `<scheme>/127.0.0.1:<base + pid % spread + j>`
+/// (the pid keeps concurrent test processes apart).
+fn loopback_endpoints(scheme: &str, base: u16, spread: u32, n: u16) -> Vec<String> {
+    let port = base + (std::process::id() % spread) as u16;
+    (0..n)
+        .map(|j| format!("{scheme}/127.0.0.1:{}", port + j))
+        .collect()
+}
+
 /// `base` (a scenario of scenarios/) with its agents spread over hosts: agent i on host
 /// `place[i]`, host j listening on `listen[j]` and connecting to the hosts before it.
 fn across_hosts(base: &str, place: &[usize], listen: &[String], dir: &Path) -> PathBuf {
@@ -246,10 +255,7 @@ fn two_hosts_lockstep_equal_sim_to_the_bit() {
 #[test]
 fn every_host_here_lockstep_equals_sim_to_the_bit() {
     let dir = shared_dir("here");
-    let port = 17_000 + (std::process::id() % 20_000) as u16;
-    let listen: Vec<String> = (0..3)
-        .map(|j| format!("tcp/127.0.0.1:{}", port + j))
-        .collect();
+    let listen = loopback_endpoints("tcp", 17_000, 20_000, 3);
     let place: Vec<usize> = (0..20).map(|i| i % 3).collect();
     let sc = across_hosts("generated/ring-20-ida-circle.toml", &place, &listen, &dir);
     let (sim_json, sim_mcap) = sim(&sc, &dir, "0.3");
@@ -371,10 +377,7 @@ fn two_hosts_real_time_ledger_from_both_ends() {
 #[test]
 fn a_missing_host_is_named() {
     let dir = shared_dir("missing");
-    let port = 37_000 + (std::process::id() % 20_000) as u16;
-    let listen: Vec<String> = (0..2)
-        .map(|j| format!("tcp/127.0.0.1:{}", port + j))
-        .collect();
+    let listen = loopback_endpoints("tcp", 37_000, 20_000, 2);
     let sc = across_hosts("paper-s2-rpbc-two-arms.toml", &[0, 1], &listen, &dir);
     let out = Command::new(coop())
         .args([
@@ -433,11 +436,8 @@ fn a_tls_stranger_is_refused() {
     let dir = shared_dir("tls");
     certificates(&dir, "lab");
     certificates(&dir, "stranger");
-    let port = 27_000 + (std::process::id() % 10_000) as u16;
     let write = |file: &str, h1_cert: &str| {
-        let listen: Vec<String> = (0..2)
-            .map(|j| format!("tls/127.0.0.1:{}", port + j))
-            .collect();
+        let listen = loopback_endpoints("tls", 27_000, 10_000, 2);
         let base = across_hosts("paper-s2-rpbc-two-arms.toml", &[0, 1], &listen, &dir);
         let mut text = std::fs::read_to_string(&base).unwrap();
         for (h, cert) in [("h0", "lab"), ("h1", h1_cert)] {
@@ -612,10 +612,7 @@ fn a_short_partition_is_survived() {
 fn tls_hosts_run_together() {
     let dir = shared_dir("tls-ok");
     certificates(&dir, "lab");
-    let port = 47_000 + (std::process::id() % 10_000) as u16;
-    let listen: Vec<String> = (0..2)
-        .map(|j| format!("tls/127.0.0.1:{}", port + j))
-        .collect();
+    let listen = loopback_endpoints("tls", 47_000, 10_000, 2);
     let base = across_hosts("paper-s2-rpbc-two-arms.toml", &[0, 1], &listen, &dir);
     let mut text = std::fs::read_to_string(&base).unwrap();
     for h in ["h0", "h1"] {
