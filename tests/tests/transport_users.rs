@@ -10,7 +10,8 @@
 //!
 //! Needs root (useradd, a private mount namespace with fresh `/tmp`, `/dev/shm` and `/run`, so
 //! that the planted files never reach other runs of this machine); without root it says so and
-//! skips, except in CI (`CI` set), where it fails.
+//! skips, except in CI (`CI` set), where it fails. A checkout below `/tmp` (or `/dev/shm`,
+//! `/run`) is bound back into the fresh mounts, so the test runs from any clone.
 
 #[path = "support/run.rs"]
 mod support;
@@ -70,16 +71,6 @@ fn another_user_can_neither_stop_nor_hijack_a_run() {
         eprintln!("SKIP: needs root (useradd, mount namespaces)");
         return;
     }
-    // The attacked runs mount a fresh /tmp, /dev/shm and /run: a checkout below one of them
-    // would vanish from their view (they would not find the coop binary).
-    let exe = std::env::current_exe().unwrap();
-    assert!(
-        !["/tmp/", "/dev/shm/", "/run/"]
-            .iter()
-            .any(|d| exe.starts_with(d)),
-        "{}: this test replaces /tmp, /dev/shm and /run with fresh ones; run it from a checkout elsewhere",
-        exe.display()
-    );
     let user = TestUser::create();
     let out = Command::new("unshare")
         .args(["--mount", "--propagation", "private", "--"])
@@ -132,6 +123,32 @@ fn mount_tmpfs(at: &str, mode: &str) {
     assert!(ok, "mount tmpfs at {at}");
 }
 
+/// [`mount_tmpfs`] at `at`; a checkout below `at` (the coop binary, the scenarios) stays in view:
+/// it is held open before the mount and bound back at its path on the fresh tmpfs.
+fn mount_tmpfs_keeping_checkout(at: &str, mode: &str) {
+    let root = repo();
+    if !root.starts_with(at) {
+        return mount_tmpfs(at, mode);
+    }
+    // A directory opened before the mount still names the old one after it.
+    let held = std::fs::File::open(&root).unwrap();
+    mount_tmpfs(at, mode);
+    std::fs::create_dir_all(&root).unwrap();
+    use std::os::fd::AsRawFd;
+    let source = format!("/proc/{}/fd/{}", std::process::id(), held.as_raw_fd());
+    let ok = Command::new("mount")
+        .args(["--bind", &source])
+        .arg(&root)
+        .status()
+        .unwrap()
+        .success();
+    assert!(
+        ok,
+        "binding the checkout {} back over the fresh {at}",
+        root.display()
+    );
+}
+
 /// `coop run --lockstep` of the two-arm scenario from `cwd`; asserts success and a summary.
 fn victim_run(cwd: &Path, what: &str) {
     let summary = cwd.join(format!("{what}.json"));
@@ -166,9 +183,9 @@ fn ok(o: &Output, what: &str) {
 fn attacked_runs() {
     let user = std::env::var(ATTACKER_ENV).expect("started by the test");
     // Fresh shared places, seen only by this namespace.
-    mount_tmpfs("/tmp", "1777");
-    mount_tmpfs("/dev/shm", "1777");
-    mount_tmpfs("/run", "755");
+    for (at, mode) in [("/tmp", "1777"), ("/dev/shm", "1777"), ("/run", "755")] {
+        mount_tmpfs_keeping_checkout(at, mode);
+    }
     let secret = Path::new("/tmp/root-secret");
     std::fs::create_dir(secret).unwrap();
     std::fs::write(secret.join("precious"), "precious").unwrap();
