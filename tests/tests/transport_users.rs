@@ -135,17 +135,26 @@ fn mount_tmpfs_keeping_checkout(at: &str, mode: &str) {
     mount_tmpfs(at, mode);
     std::fs::create_dir_all(&root).unwrap();
     use std::os::fd::AsRawFd;
-    let source = format!("/proc/{}/fd/{}", std::process::id(), held.as_raw_fd());
-    let ok = Command::new("mount")
-        .args(["--bind", &source])
-        .arg(&root)
-        .status()
-        .unwrap()
-        .success();
+    use std::os::unix::ffi::OsStrExt;
+    // mount(2) itself: mount(8) would resolve the descriptor's link to its path, which now
+    // names the fresh, empty directory.
+    let source = std::ffi::CString::new(format!("/proc/self/fd/{}", held.as_raw_fd())).unwrap();
+    let target = std::ffi::CString::new(root.as_os_str().as_bytes()).unwrap();
+    // SAFETY: both strings are NUL-terminated and outlive the call; no file system type or data.
+    let rc = unsafe {
+        libc::mount(
+            source.as_ptr(),
+            target.as_ptr(),
+            std::ptr::null(),
+            libc::MS_BIND,
+            std::ptr::null(),
+        )
+    };
     assert!(
-        ok,
-        "binding the checkout {} back over the fresh {at}",
-        root.display()
+        rc == 0,
+        "binding the checkout {} back over the fresh {at}: {}",
+        root.display(),
+        std::io::Error::last_os_error()
     );
 }
 
