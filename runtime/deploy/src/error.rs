@@ -89,9 +89,14 @@ pub enum DeployError {
     /// Lock-step across hosts: nobody on the receiving host subscribed to link `link` (its key).
     #[error("link {link}: the receiving host's emulator did not subscribe within {secs} s")]
     LinkUnheard { link: String, secs: u64 },
-    /// Lock-step across hosts: no other host's recorder subscribed to agent `agent`'s samples.
-    #[error("samples of {agent}: no recorder of another host subscribed within {secs} s")]
-    SamplesUnheard { agent: String, secs: u64 },
+    /// Lock-step across hosts: host `host`'s recorder did not subscribe to agent `agent`'s
+    /// samples.
+    #[error("samples of {agent}: the recorder of host {host} did not subscribe within {secs} s")]
+    SamplesUnheard {
+        agent: String,
+        host: String,
+        secs: u64,
+    },
     #[error("host index {host}: the scenario has {hosts}")]
     NoSuchHost { host: usize, hosts: usize },
     #[error("host {host}: the emulator's Zenoh session")]

@@ -16,6 +16,7 @@
 //! | `ctl/ack/<host>` | acks of a phase | each launcher → leading launcher |
 //! | `ctl/ready/<host>`, `ctl/start` | the start barrier | launchers |
 //! | `alive/<host>` | liveliness | each launcher |
+//! | `samples/<agent>/to/<host>` | the agent's output samples (reliable) | recorder of the agent's host → recorder of `host` |
 //!
 //! Each host's emulator has a Zenoh session of its own: it listens on the host's addresses on an
 //! ephemeral port and connects to the host's launcher (and the scenario's connect endpoints);
@@ -33,9 +34,12 @@ pub const REMOTE_QUEUE: usize = 2048;
 /// every 10 ms, so at 1 kHz this is 40 drains of slack.
 pub const REMOTE_SAMPLES: usize = 400;
 
-/// The key of agent `name`'s output samples (every host's recorder reads every agent).
-pub fn samples_key(name: &str) -> String {
-    format!("samples/{name}")
+/// The key of agent `name`'s output samples for the recorder of host `reader`. Every host's
+/// recorder reads every agent, and each reader has a key of its own: a key with one subscriber
+/// tells the sender exactly when that reader is there (Zenoh's matching status only says that
+/// *some* subscriber is).
+pub fn samples_key(name: &str, reader: &str) -> String {
+    format!("samples/{name}/to/{reader}")
 }
 
 /// The key of directed link `from -> to`.

@@ -23,8 +23,9 @@ const SAMPLE_LINK_BASE: u32 = 1 << 20;
 
 /// The samples this host's recorder sends and receives across hosts.
 pub struct SampleExchange {
-    /// This host's agents: (agent index, its stream).
-    outgoing: Vec<(usize, ZenohPacketSender<AgentOut>)>,
+    /// This host's agents: (agent index, the reading host's name, the stream to it), one per
+    /// agent and other host.
+    outgoing: Vec<(usize, String, ZenohPacketSender<AgentOut>)>,
     /// The other hosts' agents: (agent index, its stream).
     incoming: Vec<(usize, ZenohPacketReceiver<AgentOut>)>,
     arrival: ArrivalSignal,
@@ -41,12 +42,19 @@ impl SampleExchange {
         let arrival = ArrivalSignal::new()?;
         let mut outgoing = Vec::new();
         let mut incoming = Vec::new();
+        let me = &sc.hosts[host].name;
         for (i, a) in sc.agents.iter().enumerate() {
-            let key = samples_key(&a.name);
             let id = SAMPLE_LINK_BASE + i as u32;
             if a.host == host {
-                outgoing.push((i, ZenohPacketSender::reliable(&node, &key, id)?));
+                for (h, reader) in sc.hosts.iter().enumerate() {
+                    if h != host {
+                        let key = samples_key(&a.name, &reader.name);
+                        let tx = ZenohPacketSender::reliable(&node, &key, id)?;
+                        outgoing.push((i, reader.name.clone(), tx));
+                    }
+                }
             } else {
+                let key = samples_key(&a.name, me);
                 incoming.push((
                     i,
                     ZenohPacketReceiver::new(&node, &key, id, REMOTE_SAMPLES, arrival.clone())?,
@@ -70,10 +78,11 @@ impl SampleExchange {
         timeout: Duration,
         names: &[String],
     ) -> Result<(), DeployError> {
-        for (i, out) in &self.outgoing {
+        for (i, reader, out) in &self.outgoing {
             if !out.wait_for_receiver(timeout)? {
                 return Err(DeployError::SamplesUnheard {
                     agent: names[*i].clone(),
+                    host: reader.clone(),
                     secs: timeout.as_secs(),
                 });
             }
@@ -88,7 +97,7 @@ impl SampleExchange {
 
     /// Sends a sample of one of this host's agents to the other recorders.
     pub fn publish(&mut self, i: usize, s: &AgentOut) -> Result<(), TransportError> {
-        if let Some((_, out)) = self.outgoing.iter_mut().find(|(j, _)| *j == i) {
+        for (_, _, out) in self.outgoing.iter_mut().filter(|(j, _, _)| *j == i) {
             out.send(*s)?;
         }
         Ok(())
