@@ -366,8 +366,13 @@ fn two_hosts_real_time_ledger_from_both_ends() {
         assert!(l["packets_sent"].as_u64().unwrap() > 1500, "{l}");
     }
     for a in j["run"]["agents"].as_array().unwrap() {
-        // At least 90 % of the 4000 cycles (a loaded machine skips some; each is counted).
-        assert!(a["cycles"].as_u64().unwrap() >= 3600, "{a}");
+        // Every one of the 4000 periods is a cycle run or a grid point skipped (a loaded machine
+        // skips some, and counts each); most were run.
+        let (cycles, skipped) = (
+            a["cycles"].as_u64().unwrap(),
+            a["skipped"].as_u64().unwrap(),
+        );
+        assert!(cycles + skipped >= 3999 && cycles >= 2000, "{a}");
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -95,15 +95,35 @@ impl Hosts {
     }
 
     /// Starts `program args` inside host i: its network namespace, with a fresh tmpfs on
-    /// `/dev/shm` and on `/tmp` in that namespace's own mounts. stderr is piped.
+    /// `/dev/shm` and on `/tmp` in that namespace's own mounts. stderr is piped. A checkout,
+    /// target directory or program below `/tmp` stays in view: each is held open before the
+    /// mounts and bound back at its path on the fresh `/tmp`.
     pub fn spawn(&self, i: usize, program: &Path, args: &[&str]) -> Child {
+        let keep = kept_below_tmp(&[
+            Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap(),
+            Path::new(env!("CARGO_TARGET_TMPDIR")),
+            program.parent().unwrap_or(program),
+        ]);
+        let mut script = String::new();
+        for (j, dir) in keep.iter().enumerate() {
+            script += &format!("exec {}<{} && ", 3 + j, quoted(dir));
+        }
+        script += "mount -t tmpfs -o size=512m,mode=1777 coop-shm /dev/shm \
+                   && mount -t tmpfs -o size=512m,mode=1777 coop-tmp /tmp";
+        for (j, dir) in keep.iter().enumerate() {
+            // --no-canonicalize: mount(8) would resolve the descriptor's link to its path,
+            // which now names a fresh, empty directory.
+            script += &format!(
+                " && mkdir -p {d} && mount --no-canonicalize --bind /proc/self/fd/{fd} {d} \
+                 && exec {fd}<&-",
+                d = quoted(dir),
+                fd = 3 + j
+            );
+        }
+        script += " && exec \"$@\"";
         let mut cmd = Command::new("ip");
         cmd.args(["netns", "exec", &self.names[i], "sh", "-c"])
-            .arg(
-                "mount -t tmpfs -o size=512m,mode=1777 coop-shm /dev/shm \
-                 && mount -t tmpfs -o size=512m,mode=1777 coop-tmp /tmp \
-                 && exec \"$@\"",
-            )
+            .arg(script)
             .arg("coop-host")
             .arg(program)
             .args(args)
@@ -180,4 +200,23 @@ pub fn skip_outside_ci(why: &str) -> bool {
     }
     eprintln!("skipping: {why} (set CI=1 to make this a failure)");
     true
+}
+
+/// The directories of `paths` that lie below `/tmp`, without those inside another one (at most
+/// seven: the shell's descriptors 3 to 9).
+fn kept_below_tmp(paths: &[&Path]) -> Vec<std::path::PathBuf> {
+    let mut dirs: Vec<std::path::PathBuf> = paths
+        .iter()
+        .filter_map(|p| std::fs::canonicalize(p).ok())
+        .filter(|p| p.starts_with("/tmp") && p != Path::new("/tmp"))
+        .collect();
+    dirs.sort();
+    dirs.dedup_by(|inner, outer| inner.starts_with(&*outer));
+    assert!(dirs.len() <= 7, "too many directories below /tmp to keep: {dirs:?}");
+    dirs
+}
+
+/// `p` as one word of a shell command.
+fn quoted(p: &Path) -> String {
+    format!("'{}'", p.display().to_string().replace('\'', "'\\''"))
 }
