@@ -9,6 +9,7 @@ pub mod ipc_links;
 pub mod ipc_zenoh;
 pub mod jitter;
 pub mod netem;
+pub mod netem_hosts;
 pub mod output;
 pub mod progress;
 pub mod run_loop;

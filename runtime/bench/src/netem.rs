@@ -16,6 +16,12 @@
 //!    release error of a packet is the emulator's publish time minus its due time (both
 //!    stamped in the packet, `CLOCK_MONOTONIC`).
 //!
+//! 3. With `--across-veth`, the same load again across two "hosts" in the same invocation: the
+//!    emulator of the senders' host forwards every link over Zenoh, through a veth pair into a
+//!    network namespace of its own, where the receivers' host's emulator emulates the links
+//!    ([`super::netem_hosts`]), as `coop run` across hosts does. Release error and losses next
+//!    to the single-host figures of part 2.
+//!
 //! Nothing spins: the emulator sleeps in `ppoll` until a ring or the next due time, the
 //! senders and the receiver in absolute clock sleeps, the ping-pong in event waits.
 
@@ -70,8 +76,23 @@ pub struct NetemArgs {
     /// CPU of the emulator (and of the raw echo peer).
     #[arg(long, default_value_t = 1)]
     pub peer_cpu: usize,
+    /// Also run the load across two hosts: a veth pair into a network namespace of its own,
+    /// the links over Zenoh (needs root).
+    #[arg(long)]
+    pub across_veth: bool,
     #[arg(long)]
     pub json: Option<PathBuf>,
+}
+
+/// Which emulator a peer process is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PeerRole {
+    /// The single-host emulator: tx services in, delays, rx services out.
+    Local,
+    /// The senders' host across hosts: tx services in, forwarded over Zenoh.
+    Forward,
+    /// The receivers' host across hosts: Zenoh in, delays, rx services out.
+    Remote,
 }
 
 /// Arguments of the hidden emulator peer.
@@ -92,6 +113,12 @@ pub struct NetemPeerArgs {
     pub cpu: usize,
     #[arg(long)]
     pub priority: i32,
+    #[arg(long, value_enum, default_value = "local")]
+    pub role: PeerRole,
+    /// Across hosts: the Zenoh endpoint the remote peer listens on and the forward peer
+    /// connects to.
+    #[arg(long)]
+    pub zenoh: Option<String>,
 }
 
 /// The two-hop comparison; part of the JSON schema.
@@ -122,11 +149,22 @@ pub struct Load {
     pub duration_s: f64,
     pub delay_ms: f64,
     pub sent: u64,
+    /// Read by the receiver; `sent - received` were lost (across hosts: best-effort Zenoh
+    /// drops under congestion, as a real network does; the emulator counts such gaps as link
+    /// losses in the ledger).
     pub received: u64,
+    /// Packets read twice, out of their link's order, or after a packet the emulator
+    /// released was not read (its release numbers jump): none, on a working path.
+    pub disordered: u64,
     /// Emulator publish minus the packet's due time.
     pub release_error: LatencySummary,
-    /// Sender publish → emulator read.
+    /// Sender publish → emulator read (on one host; across hosts the forwarding host clears
+    /// its stamps, so this is empty there: see `grid_to_netem`).
     pub sender_to_netem: LatencySummary,
+    /// The send grid point → the read of the emulator that applies the delay (the one of the
+    /// receiving host across hosts): the sender's wake-up and, across hosts, forwarding and
+    /// the network. The same definition on one host and across two.
+    pub grid_to_netem: LatencySummary,
     /// Emulator publish → receiver read (the receiver reads once per period).
     pub netem_to_receiver: LatencySummary,
     /// The sender's wake-up latency.
@@ -144,25 +182,36 @@ pub struct NetemReport {
     pub rt_driver: RtReport,
     pub two_hop: Option<TwoHop>,
     pub load: Load,
+    /// The same load across two hosts (`--across-veth`).
+    pub across_hosts: Option<Load>,
 }
 
 /// Schema tag of [`NetemReport`].
-pub const NETEM_SCHEMA: &str = "coop.bench.netem/1";
+pub const NETEM_SCHEMA: &str = "coop.bench.netem/2";
 
 /// A silent peer this long is treated as dead.
 const SILENCE_NS: u64 = 5_000_000_000;
 /// Period of a one-link emulator fed by round trips: any rate works, the link has no delay.
 const PING_RATE_HZ: f64 = 1000.0;
+/// After the last packet is due the receiver reads this much longer (ns).
+const DRAIN_GRACE_NS: u64 = 200_000_000;
 /// Edge id of the zero-delay link in the packets.
 const PING_EDGE: u32 = u32::MAX;
 
-struct Names {
+/// The iceoryx2 service names of one measurement.
+pub(crate) struct Names {
     ping_tx: String,
     ping_rx: String,
-    ctl: String,
-    wake_netem: String,
+    /// The emulator's stop (across hosts: the forwarding one's).
+    pub(crate) ctl: String,
+    /// The emulator's wake-up, which the senders ring (across hosts: the forwarding one's).
+    pub(crate) wake_netem: String,
     wake_driver: String,
-    load: Vec<(String, String)>,
+    /// Across hosts: the receiving host's emulator's stop and wake-up.
+    pub(crate) ctl_remote: String,
+    pub(crate) wake_remote: String,
+    /// Per load link: (tx service, rx service).
+    pub(crate) load: Vec<(String, String)>,
 }
 
 fn names(run: &RunId, links: usize) -> Result<Names, BenchError> {
@@ -180,18 +229,20 @@ fn names(run: &RunId, links: usize) -> Result<Names, BenchError> {
         ctl: n.custom("bench/netem/ctl")?,
         wake_netem: n.wake("netem")?,
         wake_driver: n.wake("bench-driver")?,
+        ctl_remote: n.custom("bench/netem/ctl-remote")?,
+        wake_remote: n.wake("netem-remote")?,
         load,
     })
 }
 
 /// The settings of every wave service here: those of `coop run`'s links.
-fn wave<'n>(node: &'n TransportNode, service: &str) -> ChannelBuilder<'n, WireWave> {
+pub(crate) fn wave<'n>(node: &'n TransportNode, service: &str) -> ChannelBuilder<'n, WireWave> {
     node.channel::<WireWave>(service)
         .buffered(256)
         .with_ports(2, 2)
 }
 
-fn ctl<'n>(node: &'n TransportNode, service: &str) -> ChannelBuilder<'n, u64> {
+pub(crate) fn ctl<'n>(node: &'n TransportNode, service: &str) -> ChannelBuilder<'n, u64> {
     node.channel::<u64>(service).buffered(4).with_ports(2, 2)
 }
 
@@ -206,7 +257,7 @@ fn rt_request(cpu: usize, priority: i32) -> RtRequest {
 }
 
 /// The delay of load link `i` of `n` at `rate` (s): spread over one period.
-fn load_delay_s(delay_ms: f64, rate: f64, i: usize, n: usize) -> f64 {
+pub(crate) fn load_delay_s(delay_ms: f64, rate: f64, i: usize, n: usize) -> f64 {
     delay_ms * 1e-3 + (i as f64 / n.max(1) as f64) / rate
 }
 
@@ -217,6 +268,11 @@ pub fn peer(args: &NetemPeerArgs) -> Result<(), BenchError> {
     let session = coop_rt::apply(&rt_request(args.cpu, args.priority));
     let run = RunId::new(&args.run)?;
     let n = names(&run, args.links)?;
+    if args.role != PeerRole::Local {
+        let result = super::netem_hosts::peer(args, &run, &n);
+        drop(session);
+        return result;
+    }
     let node = TransportNode::named("bench-netem").create()?;
     let ts = 1.0 / args.rate;
     let mut links = vec![DirectedLink::new(
@@ -264,6 +320,21 @@ struct Peer {
     stop: Sender<u64>,
 }
 
+/// Where a peer runs and what it is.
+struct Placement<'a> {
+    role: PeerRole,
+    /// Its network namespace (None: this one).
+    netns: Option<&'a str>,
+    /// Across hosts: the Zenoh endpoint of the receiving host's emulator.
+    zenoh: Option<&'a str>,
+}
+
+const LOCAL: Placement<'static> = Placement {
+    role: PeerRole::Local,
+    netns: None,
+    zenoh: None,
+};
+
 impl Peer {
     fn spawn(
         args: &NetemArgs,
@@ -272,6 +343,7 @@ impl Peer {
         n: &Names,
         links: usize,
         epoch_ns: u64,
+        place: &Placement<'_>,
     ) -> Result<Self, BenchError> {
         let peer_err = |reason: String| BenchError::Peer {
             transport: "netem".into(),
@@ -279,14 +351,27 @@ impl Peer {
         };
         let exe = std::env::current_exe()
             .map_err(|e| peer_err(format!("cannot find own executable: {e}")))?;
-        let mut child = Command::new(exe)
-            .args(["bench", "netem-peer", "--run", run.as_str()])
+        let mut cmd = match place.netns {
+            Some(ns) => {
+                let mut c = Command::new("ip");
+                c.args(["netns", "exec", ns]).arg(exe);
+                c
+            }
+            None => Command::new(exe),
+        };
+        cmd.args(["bench", "netem-peer", "--run", run.as_str()])
             .args(["--links", &links.to_string()])
             .args(["--rate", &args.rate.to_string()])
             .args(["--delay-ms", &args.delay_ms.to_string()])
             .args(["--epoch-ns", &epoch_ns.to_string()])
             .args(["--cpu", &args.peer_cpu.to_string()])
-            .args(["--priority", &args.priority.to_string()])
+            .args(["--priority", &args.priority.to_string()]);
+        let role = clap::ValueEnum::to_possible_value(&place.role).expect("no hidden roles");
+        cmd.args(["--role", role.get_name()]);
+        if let Some(z) = place.zenoh {
+            cmd.args(["--zenoh", z]);
+        }
+        let mut child = cmd
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
@@ -303,7 +388,11 @@ impl Peer {
                 line.trim()
             )));
         }
-        let stop = ctl(node, &n.ctl).ringing(&n.wake_netem).sender()?;
+        let stop = match place.role {
+            PeerRole::Remote => ctl(node, &n.ctl_remote).ringing(&n.wake_remote),
+            PeerRole::Local | PeerRole::Forward => ctl(node, &n.ctl).ringing(&n.wake_netem),
+        }
+        .sender()?;
         Ok(Self { child, stop })
     }
 
@@ -408,23 +497,46 @@ fn coop_round_trips(
     })
 }
 
-struct LoadMeasured {
+pub(crate) struct LoadMeasured {
     sent: u64,
     received: u64,
+    disordered: u64,
     release_error: LatencySnapshot,
     sender_to_netem: LatencySnapshot,
+    grid_to_netem: LatencySnapshot,
     netem_to_receiver: LatencySnapshot,
     sender_wake: LatencySnapshot,
 }
 
+impl LoadMeasured {
+    fn summary(&self, args: &NetemArgs) -> Load {
+        Load {
+            links: args.links,
+            rate_hz: args.rate,
+            duration_s: args.duration,
+            delay_ms: args.delay_ms,
+            sent: self.sent,
+            received: self.received,
+            disordered: self.disordered,
+            release_error: self.release_error.summary(),
+            sender_to_netem: self.sender_to_netem.summary(),
+            grid_to_netem: self.grid_to_netem.summary(),
+            netem_to_receiver: self.netem_to_receiver.summary(),
+            sender_wake: self.sender_wake.summary(),
+        }
+    }
+}
+
 /// The load part: a sender thread and a receiver thread on this process's CPU, each with its
-/// own iceoryx2 node and ports (ports do not move between threads).
-fn load(args: &NetemArgs, n: &Names, epoch_ns: u64) -> Result<LoadMeasured, BenchError> {
+/// own iceoryx2 node and ports (ports do not move between threads). The senders ring
+/// `n.wake_netem`; the receiver reads whatever emulator publishes on the rx services.
+pub(crate) fn load(args: &NetemArgs, n: &Names, epoch_ns: u64) -> Result<LoadMeasured, BenchError> {
     let period_ns = (1e9 / args.rate).round().max(1.0) as u64;
     let periods = (args.duration * args.rate).round().max(1.0) as u64;
     let max_delay_ns =
         (load_delay_s(args.delay_ms, args.rate, args.links, args.links) * 1e9) as u64;
-    let (release_error, sender_to_netem, netem_to_receiver, sender_wake) = (
+    let (release_error, sender_to_netem, grid_to_netem, netem_to_receiver, sender_wake) = (
+        LatencyStats::new(0),
         LatencyStats::new(0),
         LatencyStats::new(0),
         LatencyStats::new(0),
@@ -472,7 +584,7 @@ fn load(args: &NetemArgs, n: &Names, epoch_ns: u64) -> Result<LoadMeasured, Benc
                 }
             }
         });
-        let receiver = s.spawn(|| -> Result<u64, BenchError> {
+        let receiver = s.spawn(|| -> Result<(u64, u64), BenchError> {
             let opened = (|| -> Result<_, BenchError> {
                 let node = TransportNode::named("bench-receiver").create()?;
                 let mut rxs: Vec<Receiver<WireWave>> = Vec::with_capacity(n.load.len());
@@ -485,8 +597,9 @@ fn load(args: &NetemArgs, n: &Names, epoch_ns: u64) -> Result<LoadMeasured, Benc
             started.wait();
             let (_node, rxs) = opened?;
             let t0 = start.load(std::sync::atomic::Ordering::SeqCst);
-            // Half a period off the senders; on until every packet is due and read.
-            let last = t0 + periods * period_ns + max_delay_ns + 20_000_000;
+            // Half a period off the senders; on until every packet is due and read (with room
+            // for a network between hosts that stalls for a moment).
+            let last = t0 + periods * period_ns + max_delay_ns + DRAIN_GRACE_NS;
             let mut clock = PeriodicClock::starting_at(
                 MonotonicClock,
                 Duration::from_nanos(period_ns),
@@ -494,19 +607,35 @@ fn load(args: &NetemArgs, n: &Names, epoch_ns: u64) -> Result<LoadMeasured, Benc
                 t0 - period_ns / 2,
             );
             let mut received = 0;
+            // Per link: the last (sequence number, release number) read.
+            let mut last_read: Vec<Option<(u64, u64)>> = vec![None; rxs.len()];
+            let mut disordered = 0;
             loop {
                 let tick = clock.wait();
-                for rx in &rxs {
+                for (rx, last_read) in rxs.iter().zip(last_read.iter_mut()) {
                     while let Some(w) = rx.try_receive()? {
                         let read = MonotonicClock::read();
+                        // Each packet once and in order; the emulator numbers what it releases.
+                        let expected_release = last_read.map_or(0, |(_, r)| r + 1);
+                        if last_read.is_some_and(|(seq, _)| w.packet.seq <= seq)
+                            || w.release_seq != expected_release
+                        {
+                            disordered += 1;
+                        }
+                        *last_read = Some((w.packet.seq, w.release_seq));
                         release_error.record(w.netem_out_ns.saturating_sub(w.due_ns));
-                        sender_to_netem.record(w.netem_in_ns.saturating_sub(w.sent_ns));
+                        // Zero: cleared by the forwarding host (another clock, in general).
+                        if w.sent_ns != 0 {
+                            sender_to_netem.record(w.netem_in_ns.saturating_sub(w.sent_ns));
+                        }
+                        let grid_ns = epoch_ns + (w.packet.t_send_s * 1e9).round() as u64;
+                        grid_to_netem.record(w.netem_in_ns.saturating_sub(grid_ns));
                         netem_to_receiver.record(read.saturating_sub(w.netem_out_ns));
                         received += 1;
                     }
                 }
                 if tick.woke > last {
-                    return Ok(received);
+                    return Ok((received, disordered));
                 }
             }
         });
@@ -514,11 +643,14 @@ fn load(args: &NetemArgs, n: &Names, epoch_ns: u64) -> Result<LoadMeasured, Benc
         let received = receiver.join().map_err(|_| BenchError::ThreadPanicked)?;
         Ok::<_, BenchError>((sent?, received?))
     })?;
+    let (received, disordered) = received;
     Ok(LoadMeasured {
         sent,
         received,
+        disordered,
         release_error: release_error.snapshot(),
         sender_to_netem: sender_to_netem.snapshot(),
+        grid_to_netem: grid_to_netem.snapshot(),
         netem_to_receiver: netem_to_receiver.snapshot(),
         sender_wake: sender_wake.snapshot(),
     })
@@ -550,7 +682,7 @@ fn two_hops(args: &NetemArgs, epoch_ns: u64) -> Result<TwoHop, BenchError> {
                 let run = RunId::fresh();
                 let n = names(&run, 0)?;
                 let node = TransportNode::named("bench-driver").create()?;
-                let peer = Peer::spawn(args, &node, &run, &n, 0, epoch_ns)?;
+                let peer = Peer::spawn(args, &node, &run, &n, 0, epoch_ns, &LOCAL)?;
                 let measured = coop_round_trips(args, half, &node, &n, epoch_ns);
                 peer.finish()?;
                 let m = measured?;
@@ -606,6 +738,12 @@ fn check(args: &NetemArgs) -> Result<(), BenchError> {
 /// Runs `coop bench netem`.
 pub fn run(args: &NetemArgs) -> Result<NetemReport, BenchError> {
     check(args)?;
+    // First, so that a machine without root fails before minutes of measurement.
+    let veth = if args.across_veth {
+        Some(super::veth::Veth::create()?)
+    } else {
+        None
+    };
     iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
     let machine = MachineFacts::read();
     let session = coop_rt::apply(&rt_request(args.cpu, args.priority));
@@ -620,10 +758,14 @@ pub fn run(args: &NetemArgs) -> Result<NetemReport, BenchError> {
     let run = RunId::fresh();
     let n = names(&run, args.links)?;
     let node = TransportNode::named("bench-driver").create()?;
-    let peer = Peer::spawn(args, &node, &run, &n, args.links, epoch_ns)?;
+    let peer = Peer::spawn(args, &node, &run, &n, args.links, epoch_ns, &LOCAL)?;
     let measured = load(args, &n, epoch_ns);
     peer.finish()?;
     let m = measured?;
+    let across_hosts = match &veth {
+        Some(v) => Some(across_hosts(args, &v.place(), epoch_ns)?.summary(args)),
+        None => None,
+    };
     let report = NetemReport {
         schema: NETEM_SCHEMA.into(),
         priority: args.priority,
@@ -632,18 +774,8 @@ pub fn run(args: &NetemArgs) -> Result<NetemReport, BenchError> {
         machine,
         rt_driver: session.report.clone(),
         two_hop,
-        load: Load {
-            links: args.links,
-            rate_hz: args.rate,
-            duration_s: args.duration,
-            delay_ms: args.delay_ms,
-            sent: m.sent,
-            received: m.received,
-            release_error: m.release_error.summary(),
-            sender_to_netem: m.sender_to_netem.summary(),
-            netem_to_receiver: m.netem_to_receiver.summary(),
-            sender_wake: m.sender_wake.summary(),
-        },
+        load: m.summary(args),
+        across_hosts,
     };
     print_report(&report);
     if let Some(path) = &args.json {
@@ -651,6 +783,60 @@ pub fn run(args: &NetemArgs) -> Result<NetemReport, BenchError> {
     }
     drop(session);
     Ok(report)
+}
+
+/// Part 3: the load across two hosts. The receiving host's emulator in the veth's namespace
+/// listens on Zenoh and publishes on the rx services; the senders' host's emulator here
+/// connects to it and forwards the tx services; the senders and the receiver are this
+/// process's, as in part 2.
+fn across_hosts(
+    args: &NetemArgs,
+    place: &super::veth::PeerPlace,
+    epoch_ns: u64,
+) -> Result<LoadMeasured, BenchError> {
+    let run = RunId::fresh();
+    let n = names(&run, args.links)?;
+    let node = TransportNode::named("bench-driver").create()?;
+    // A fresh namespace: nothing else listens there.
+    let endpoint = format!("tcp/{}:7447", place.peer_ip);
+    let remote = Placement {
+        role: PeerRole::Remote,
+        netns: place.netns.as_deref(),
+        zenoh: Some(&endpoint),
+    };
+    let remote = Peer::spawn(args, &node, &run, &n, args.links, epoch_ns, &remote)?;
+    let forward = Placement {
+        role: PeerRole::Forward,
+        netns: None,
+        zenoh: Some(&endpoint),
+    };
+    let forward = Peer::spawn(args, &node, &run, &n, args.links, epoch_ns, &forward)?;
+    let measured = load(args, &n, epoch_ns);
+    forward.finish()?;
+    remote.finish()?;
+    measured
+}
+
+fn print_load(title: &str, l: &Load) {
+    println!(
+        "{title}; {} packets sent, {} received ({} lost, {} out of order)",
+        l.sent,
+        l.received,
+        l.sent.saturating_sub(l.received),
+        l.disordered
+    );
+    let columns: Vec<(&str, &LatencySummary)> = [
+        ("release error", &l.release_error),
+        ("sender->netem", &l.sender_to_netem),
+        ("grid->netem", &l.grid_to_netem),
+        ("netem->receiver", &l.netem_to_receiver),
+        ("sender wake-up", &l.sender_wake),
+    ]
+    .into_iter()
+    // Across hosts the sender's stamps do not reach the other host's emulator.
+    .filter(|(_, s)| s.count > 0)
+    .collect();
+    table::print_latency_table(&columns, None);
 }
 
 fn print_report(r: &NetemReport) {
@@ -686,18 +872,12 @@ fn print_report(r: &NetemReport) {
         );
     }
     let l = &r.load;
-    println!(
-        "coop bench netem: {} links at {} Hz for {} s, delays {} ms + i/N period, {sched}; {} packets sent, {} received",
-        l.links, l.rate_hz, l.duration_s, l.delay_ms, l.sent, l.received
-    );
-    table::print_latency_table(
-        &[
-            ("release error", &l.release_error),
-            ("sender->netem", &l.sender_to_netem),
-            ("netem->receiver", &l.netem_to_receiver),
-            ("sender wake-up", &l.sender_wake),
-        ],
-        None,
+    print_load(
+        &format!(
+            "coop bench netem: {} links at {} Hz for {} s, delays {} ms + i/N period, {sched}",
+            l.links, l.rate_hz, l.duration_s, l.delay_ms
+        ),
+        l,
     );
     println!(
         "\nrelease error p99 {:.1} us (goal < 100 us); against the sender's timer wake-up in the same run: p50 {:.2}, p99 {:.2}",
@@ -705,5 +885,19 @@ fn print_report(r: &NetemReport) {
         l.release_error.p50_ns as f64 / l.sender_wake.p50_ns.max(1) as f64,
         l.release_error.p99_ns as f64 / l.sender_wake.p99_ns.max(1) as f64
     );
+    if let Some(a) = &r.across_hosts {
+        println!();
+        print_load(
+            "across two hosts (veth, Zenoh): the same load, forwarded by this host's emulator and emulated by the other's",
+            a,
+        );
+        println!(
+            "\nacross hosts / one host: release error p50 {:.2}, p99 {:.2}; grid->netem p50 {:.2}, p99 {:.2}",
+            a.release_error.p50_ns as f64 / l.release_error.p50_ns.max(1) as f64,
+            a.release_error.p99_ns as f64 / l.release_error.p99_ns.max(1) as f64,
+            a.grid_to_netem.p50_ns as f64 / l.grid_to_netem.p50_ns.max(1) as f64,
+            a.grid_to_netem.p99_ns as f64 / l.grid_to_netem.p99_ns.max(1) as f64,
+        );
+    }
     table::print_context(&r.machine, &r.rt_driver);
 }

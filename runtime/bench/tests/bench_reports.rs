@@ -276,11 +276,14 @@ fn netem_and_loop_reports_round_trip() {
             delay_ms: 2.0,
             sent: 3,
             received: 3,
+            disordered: 0,
             release_error: summary(),
             sender_to_netem: summary(),
+            grid_to_netem: summary(),
             netem_to_receiver: summary(),
             sender_wake: summary(),
         },
+        across_hosts: None,
     };
     let json = serde_json::to_value(&report).unwrap();
     assert_eq!(json["load"]["release_error"]["p99_ns"], summary().p99_ns);

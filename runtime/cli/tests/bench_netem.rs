@@ -41,6 +41,7 @@ fn netem_bench_counts_every_packet_and_compares_two_hops() {
     assert_eq!(
         keys(&v),
         [
+            "across_hosts",
             "cpu",
             "load",
             "machine",
@@ -87,9 +88,16 @@ fn netem_bench_counts_every_packet_and_compares_two_hops() {
         "{l:?}"
     );
     assert_eq!(l.received, l.sent, "the lossless links lost packets");
-    for s in [&l.release_error, &l.sender_to_netem, &l.netem_to_receiver] {
+    assert_eq!(l.disordered, 0);
+    for s in [
+        &l.release_error,
+        &l.sender_to_netem,
+        &l.grid_to_netem,
+        &l.netem_to_receiver,
+    ] {
         assert_eq!(s.count, l.received);
     }
+    assert!(r.across_hosts.is_none());
     assert_eq!(l.sender_wake.count, l.sent / 4);
     let _ = std::fs::remove_dir_all(&dir);
 }

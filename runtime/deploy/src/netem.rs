@@ -131,6 +131,12 @@ impl ForwardLink {
         }
     }
 
+    /// Waits up to `timeout` until the receiving host's emulator subscribed to this link (see
+    /// [`ZenohPacketSender::wait_for_receiver`]); false if it did not.
+    pub fn wait_for_receiver(&self, timeout: std::time::Duration) -> Result<bool, TransportError> {
+        self.out.wait_for_receiver(timeout)
+    }
+
     /// Sends on whatever the agent published. Stamps of this host's clock are cleared: the
     /// other host cannot compare them with its own (its statistics use only its own clock).
     fn forward(&mut self) -> Result<(), TransportError> {
@@ -611,7 +617,7 @@ fn run_inner(
     // emulators are known here (every link is declared first, so no two hosts wait on each other).
     if ctl.mode == Mode::LockStep {
         for (f, key) in forwards.iter().zip(&forward_keys) {
-            if !f.out.wait_for_receiver(RECEIVER_TIMEOUT)? {
+            if !f.wait_for_receiver(RECEIVER_TIMEOUT)? {
                 return Err(DeployError::LinkUnheard {
                     link: key.clone(),
                     secs: RECEIVER_TIMEOUT.as_secs(),
