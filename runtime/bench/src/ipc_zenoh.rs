@@ -140,7 +140,8 @@ impl RawZenohEndpoint {
             .declare_publisher(node.key(out))
             .congestion_control(zenoh::qos::CongestionControl::Drop)
             .priority(zenoh::qos::Priority::RealTime)
-            .express(true)
+            // The publisher settings of coop's frames (runtime/transport/src/zenoh/link.rs).
+            .express(false)
             .wait()
             .map_err(e)?;
         Ok(Self {

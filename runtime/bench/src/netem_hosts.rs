@@ -108,7 +108,11 @@ pub(crate) fn peer(args: &NetemPeerArgs, run: &RunId, n: &Names) -> Result<(), B
                         REMOTE_QUEUE,
                         arrival.clone(),
                     )?;
-                    links.push(DirectedLink::remote(link, from_zenoh, wave(&node, rx).sender()?));
+                    links.push(DirectedLink::remote(
+                        link,
+                        from_zenoh,
+                        wave(&node, rx).sender()?,
+                    ));
                     ids.push((i, 0));
                 }
                 (
@@ -123,6 +127,8 @@ pub(crate) fn peer(args: &NetemPeerArgs, run: &RunId, n: &Names) -> Result<(), B
         };
     println!("READY");
     emulator
-        .run_realtime(&schedule, &waiter, wake, || Ok(stop.try_receive()?.is_some()))
+        .run_realtime(&schedule, &waiter, wake, || {
+            Ok(stop.try_receive()?.is_some())
+        })
         .map_err(deploy_error("netem across hosts"))
 }

@@ -25,47 +25,63 @@ fn root() -> bool {
     root
 }
 
-#[test]
-fn ipc_bench_across_a_veth_measures_every_round_trip_and_cleans_up() {
-    if !root() {
-        return;
-    }
-    let dir = std::env::temp_dir().join(format!("coop-bench-veth-{}", std::process::id()));
+/// `coop bench ARGS --across-veth --json F` in a fresh directory `tag`: its stdout and report;
+/// fails the test if it failed. The directory is removed.
+fn bench_across_veth(tag: &str, args: &[&str]) -> (String, serde_json::Value) {
+    let dir = std::env::temp_dir().join(format!("coop-bench-{tag}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let json = dir.join("ipc.json");
+    let json = dir.join("report.json");
     let out = Command::new(env!("CARGO_BIN_EXE_coop"))
-        .args([
-            "bench",
-            "ipc",
-            "--links",
-            "udp,zenoh,coop-zenoh",
-            "--across-veth",
-        ])
-        .args(["--count", "200", "--warmup", "20", "--priority", "0"])
-        .arg("--json")
+        .arg("bench")
+        .args(args)
+        .args(["--priority", "0", "--across-veth", "--json"])
         .arg(&json)
         .output()
         .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
     assert!(
         out.status.success(),
-        "{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
+        "{stdout}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
-    assert_eq!(v["across_veth"], true);
-    let links = v["links"].as_array().unwrap();
-    assert_eq!(links.len(), 3);
-    for l in links {
-        assert_eq!(l["round_trip"]["count"], 200, "{l}");
-    }
+    let v = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    (stdout, v)
+}
+
+fn assert_namespace_removed() {
     let me = format!("coopb{}", std::process::id());
     assert!(
         !namespaces().contains(&me),
         "{me} left behind: {}",
         namespaces()
     );
-    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn ipc_bench_across_a_veth_measures_every_round_trip_and_cleans_up() {
+    if !root() {
+        return;
+    }
+    let (_, v) = bench_across_veth(
+        "veth",
+        &[
+            "ipc",
+            "--links",
+            "udp,zenoh,coop-zenoh",
+            "--count",
+            "200",
+            "--warmup",
+            "20",
+        ],
+    );
+    assert_eq!(v["across_veth"], true);
+    let links = v["links"].as_array().unwrap();
+    assert_eq!(links.len(), 3);
+    for l in links {
+        assert_eq!(l["round_trip"]["count"], 200, "{l}");
+    }
+    assert_namespace_removed();
 }
 
 #[test]
@@ -95,36 +111,41 @@ fn netem_bench_across_a_veth_reads_what_crosses_once_in_order_and_cleans_up() {
     if !root() {
         return;
     }
-    let dir = std::env::temp_dir().join(format!("coop-bench-netem-veth-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let json = dir.join("netem.json");
-    let out = Command::new(env!("CARGO_BIN_EXE_coop"))
-        .args(["bench", "netem", "--links", "8", "--rate", "500"])
-        .args(["--duration", "0.4", "--delay-ms", "1", "--round-trips", "0"])
-        .args(["--priority", "0", "--across-veth", "--json"])
-        .arg(&json)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
+    let (stdout, v) = bench_across_veth(
+        "netem-veth",
+        &[
+            "netem",
+            "--links",
+            "8",
+            "--rate",
+            "500",
+            "--duration",
+            "0.4",
+            "--delay-ms",
+            "1",
+            "--round-trips",
+            "0",
+        ],
     );
     assert!(stdout.contains("across two hosts"), "{stdout}");
-    let r: coop_bench::netem::NetemReport =
-        serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let r: coop_bench::netem::NetemReport = serde_json::from_value(v).unwrap();
     let across = r.across_hosts.as_ref().unwrap();
     for (what, l) in [("one host", &r.load), ("across hosts", across)] {
         // 200 grid points of 8 links; a late sender skips grid points, it never sends twice.
-        assert!(l.sent > 0 && l.sent <= 8 * 200 && l.sent.is_multiple_of(8), "{what}: {l:?}");
+        assert!(
+            l.sent > 0 && l.sent <= 8 * 200 && l.sent.is_multiple_of(8),
+            "{what}: {l:?}"
+        );
         // Every packet the emulator released was read once, in its link's order.
         assert_eq!(l.disordered, 0, "{what}: {l:?}");
         for s in [&l.release_error, &l.grid_to_netem, &l.netem_to_receiver] {
             assert_eq!(s.count, l.received, "{what}");
         }
     }
-    assert_eq!(r.load.received, r.load.sent, "the lossless links lost packets on one host");
+    assert_eq!(
+        r.load.received, r.load.sent,
+        "the lossless links lost packets on one host"
+    );
     // Across hosts best-effort Zenoh drops frames when its queue stays full for a moment (a
     // loaded machine); the path itself works: most packets cross, from the first period on.
     assert!(
@@ -132,12 +153,6 @@ fn netem_bench_across_a_veth_reads_what_crosses_once_in_order_and_cleans_up() {
         "across hosts most packets were lost: {across:?}"
     );
     // The forwarding host clears its clock's stamps: no sender -> netem figure across hosts.
-    assert_eq!(r.across_hosts.as_ref().unwrap().sender_to_netem.count, 0);
-    let me = format!("coopb{}", std::process::id());
-    assert!(
-        !namespaces().contains(&me),
-        "{me} left behind: {}",
-        namespaces()
-    );
-    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(across.sender_to_netem.count, 0);
+    assert_namespace_removed();
 }

@@ -212,7 +212,10 @@ fn kept_below_tmp(paths: &[&Path]) -> Vec<std::path::PathBuf> {
         .collect();
     dirs.sort();
     dirs.dedup_by(|inner, outer| inner.starts_with(&*outer));
-    assert!(dirs.len() <= 7, "too many directories below /tmp to keep: {dirs:?}");
+    assert!(
+        dirs.len() <= 7,
+        "too many directories below /tmp to keep: {dirs:?}"
+    );
     dirs
 }
 

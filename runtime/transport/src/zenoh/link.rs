@@ -56,7 +56,11 @@ impl FrameSender {
             .declare_publisher(key.to_string())
             .congestion_control(congestion)
             .priority(Priority::RealTime)
-            .express(true)
+            // Not express: Zenoh batches only what queues up behind a write in progress, so a
+            // lone frame leaves at once (the same latency, BENCHMARKS.md), while the frames of
+            // 100 links at 1 kHz share writes; express frames, one write each, lost 86 % of them
+            // (`coop bench netem --across-veth`).
+            .express(false)
             .wait()
             .map_err(|e| TransportError::Port {
                 service: key.to_string(),
