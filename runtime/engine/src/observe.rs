@@ -76,6 +76,17 @@ pub struct EdgeSample<'a> {
     pub error_m: f64,
 }
 
+/// One directed link at one control step: its sending and receiving ends' counters, and in
+/// `coop sim` the link's own (what it lost, what is in flight; `coop run` has those only from the
+/// emulator, at the end). Edge e's link a -> b is link `2 e`, b -> a is `2 e + 1`.
+#[derive(Clone, Copy, Debug)]
+pub struct LinkSample<'a> {
+    pub t_s: f64,
+    pub sender: &'a coop_network::EndCounters,
+    pub receiver: &'a coop_network::EndCounters,
+    pub link: Option<&'a coop_network::LinkStats>,
+}
+
 /// Receives a run's samples. Called on the simulator's thread; implementations may buffer.
 /// An observer's failure: its own typed error (a recorder's, a plotter's), boxed.
 pub type ObserverError = Box<dyn std::error::Error + Send + Sync + 'static>;
@@ -84,6 +95,13 @@ pub trait RunObserver {
     fn start(&mut self, meta: &RunMeta) -> Result<(), ObserverError>;
     fn agent(&mut self, index: usize, sample: &AgentSample<'_>);
     fn edge(&mut self, index: usize, sample: &EdgeSample<'_>);
+    /// Whether this observer wants [`RunObserver::link`] samples (asked once, before the run:
+    /// a run whose observers want none does not make them).
+    fn wants_links(&self) -> bool {
+        false
+    }
+    /// Directed link `index` after the step's agents (see [`LinkSample`]).
+    fn link(&mut self, _index: usize, _sample: &LinkSample<'_>) {}
     /// Flush and close; called once at the end (also after Ctrl-C).
     fn finish(&mut self) -> Result<(), ObserverError>;
 }

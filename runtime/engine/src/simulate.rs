@@ -9,7 +9,9 @@
 use crate::agent;
 use crate::build;
 use crate::node::{self, EndTick, Node};
-use crate::observe::{AgentMeta, AgentSample, EdgeMeta, EdgeSample, RunMeta, RunObserver};
+use crate::observe::{
+    AgentMeta, AgentSample, EdgeMeta, EdgeSample, LinkSample, RunMeta, RunObserver,
+};
 use crate::stats::{AgentEnd, AgentStep, EndSample, RunStats};
 use crate::summary::{self, RunStop, Summary};
 use coop_network::Link;
@@ -110,6 +112,40 @@ pub fn links(scenario: &Scenario) -> Result<Vec<[Link; 2]>, SimError> {
     Ok(links)
 }
 
+/// Every directed link's [`LinkSample`] at step time `t`, to the observers.
+fn link_samples(
+    scenario: &Scenario,
+    nodes: &[Node],
+    links: &[[Link; 2]],
+    t: f64,
+    observers: &mut [&mut dyn RunObserver],
+) {
+    let end = |agent: usize, e: usize| {
+        nodes[agent]
+            .ends
+            .iter()
+            .find(|end| end.edge == e)
+            .map(|end| end.counters())
+    };
+    for (e, spec) in scenario.edges.iter().enumerate() {
+        let ends = [spec.a, spec.b];
+        for d in 0..2 {
+            let (Some(sender), Some(receiver)) = (end(ends[d], e), end(ends[1 - d], e)) else {
+                continue;
+            };
+            let sample = LinkSample {
+                t_s: t,
+                sender: &sender,
+                receiver: &receiver,
+                link: Some(links[e][d].stats()),
+            };
+            for o in observers.iter_mut() {
+                o.link(2 * e + d, &sample);
+            }
+        }
+    }
+}
+
 /// Runs `scenario` to the end, feeding every sample to `observers`.
 pub fn run(
     scenario: &Scenario,
@@ -141,6 +177,7 @@ pub fn run(
             summary: None,
         })?;
     }
+    let want_links = observers.iter().any(|o| o.wants_links());
     let mut ticks: Vec<[EndTick; 2]> = vec![[EndTick::default(); 2]; scenario.edges.len()];
     // The agent that stopped the run, at which step, and its fault: the loop ends there and the
     // summary of the steps run is still made (names are cloned only then: the loop allocates
@@ -226,6 +263,9 @@ pub fn run(
             for o in observers.iter_mut() {
                 o.agent(i, &sample);
             }
+        }
+        if want_links {
+            link_samples(scenario, &nodes, &links, t, observers);
         }
         stats.end_step(true);
         if k == steps {
