@@ -288,6 +288,27 @@ impl McapRecorder {
         schema_name: &str,
         json_schema: &str,
     ) -> Result<ExtraChannel, RecordError> {
+        self.add_channel(
+            topic,
+            schema_name,
+            "jsonschema",
+            json_schema.as_bytes(),
+            "json",
+        )
+    }
+
+    /// Adds a channel of messages in any encoding, e.g. Foxglove's well-known protobuf messages
+    /// (`schema_encoding` `"protobuf"` with the schema's file descriptor set, `message_encoding`
+    /// `"protobuf"`). Its messages are written with [`McapRecorder::write_json`], which takes
+    /// the encoded bytes whatever their encoding.
+    pub fn add_channel(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema_encoding: &str,
+        schema_data: &[u8],
+        message_encoding: &str,
+    ) -> Result<ExtraChannel, RecordError> {
         let path = self.path.clone();
         let writer = self
             .writer
@@ -298,10 +319,10 @@ impl McapRecorder {
             source,
         };
         let schema = writer
-            .add_schema(schema_name, "jsonschema", json_schema.as_bytes())
+            .add_schema(schema_name, schema_encoding, schema_data)
             .map_err(mcap_err)?;
         let id = writer
-            .add_channel(schema, topic, "json", &BTreeMap::new())
+            .add_channel(schema, topic, message_encoding, &BTreeMap::new())
             .map_err(mcap_err)?;
         self.extra.push(Channel {
             id,
@@ -311,8 +332,8 @@ impl McapRecorder {
         Ok(ExtraChannel(self.extra.len() - 1))
     }
 
-    /// Writes one JSON message (already serialised) to a channel from `add_json_channel`, at
-    /// sample time `t_s`. Errors are kept and reported by `finish`, like the samples' own.
+    /// Writes one message (already serialised: JSON, or the channel's encoding) to a channel
+    /// from `add_json_channel` or `add_channel`, at sample time `t_s`. Errors are kept and reported by `finish`, like the samples' own.
     pub fn write_json(&mut self, channel: ExtraChannel, t_s: f64, json: &[u8]) {
         if self.error.is_some() || self.writer.is_none() {
             return;
