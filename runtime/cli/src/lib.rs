@@ -6,4 +6,5 @@
 pub mod commands;
 pub mod emulate_elisa3;
 pub mod emulate_panda;
+pub mod pace;
 pub mod progress;

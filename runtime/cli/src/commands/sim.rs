@@ -9,12 +9,25 @@
 
 use super::Failure;
 use anyhow::Context;
-use coop_engine::observe::{AgentSample, EdgeSample, ObserverError, RunMeta, RunObserver};
+use coop_engine::observe::{
+    AgentSample, EdgeSample, LinkSample, ObserverError, RunMeta, RunObserver,
+};
 use coop_engine::{self, SimOptions};
 use coop_output::AtomicFile;
 use coop_plot::PlotRecorder;
+use coop_live::{Layout, LiveServer, RecordingWithScene, SceneRecorder};
 use coop_record::McapRecorder;
 use std::path::PathBuf;
+
+/// How fast `coop sim` runs.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Pace {
+    /// As fast as it computes.
+    #[default]
+    Free,
+    /// Each step's sample time held back to the wall clock: the speed of the robots.
+    Realtime,
+}
 
 #[derive(clap::Args, Debug)]
 pub struct SimArgs {
@@ -39,6 +52,13 @@ pub struct SimArgs {
     /// Allow a run of up to this many control steps (default 10^7, MAX_STEPS).
     #[arg(long, value_name = "N")]
     pub max_steps: Option<u64>,
+    /// Serve a live view (Foxglove WebSocket protocol) while the run runs, on ADDR: PORT or
+    /// IP:PORT, default 127.0.0.1:8765 (this machine only; give an address to serve others).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = coop_live::DEFAULT_ADDR)]
+    pub live: Option<String>,
+    /// `free` (default) or `realtime`: hold each step back to the wall clock, to watch it live.
+    #[arg(long, value_enum, default_value_t = Pace::Free)]
+    pub pace: Pace,
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
@@ -64,7 +84,11 @@ pub fn run(args: &SimArgs) -> Result<(), Failure> {
             .map(|mut r| {
                 // A failed recording of a repeatable run is removed, not left filling a disk.
                 r.keep_partial_on_failure(false);
-                r
+                // The well-known scene messages beside the JSON ones (Foxglove's 3D panel).
+                RecordingWithScene {
+                    recorder: r,
+                    scene: SceneRecorder::new(Layout::of(&scenario)),
+                }
             })
             .map_err(|e| unwritable.push(e.to_string()))
             .ok()
@@ -83,10 +107,38 @@ pub fn run(args: &SimArgs) -> Result<(), Failure> {
             unwritable.join("\n  ")
         )));
     }
+    // The live view, before the run: an address that cannot be served fails at once.
+    let live = match &args.live {
+        Some(addr) => {
+            let addr = coop_live::parse_addr(addr).map_err(|e| Failure::BadInput(e.into()))?;
+            let server = LiveServer::start(
+                addr,
+                Layout::of(&scenario),
+                false,
+                coop_live::LiveOptions::default(),
+            )
+            .map_err(|e| Failure::Runtime(e.into()))?;
+            // Always printed (also with --quiet): a client needs the address, a port 0 above all.
+            eprintln!(
+                "coop sim: live view on {} (Foxglove: Open connection, Foxglove WebSocket)",
+                server.url()
+            );
+            Some(server)
+        }
+        None => None,
+    };
+    let mut live_observer = live.as_ref().map(LiveServer::observer);
+    let mut pace = (args.pace == Pace::Realtime).then(crate::pace::RealTimePace::default);
     let mut progress = (!args.quiet).then(|| crate::progress::ProgressObserver::new(duration));
     let mut observers: Vec<&mut dyn RunObserver> = Vec::new();
     if let Some(p) = progress.as_mut() {
         observers.push(p);
+    }
+    if let Some(p) = pace.as_mut() {
+        observers.push(p);
+    }
+    if let Some(l) = live_observer.as_mut() {
+        observers.push(l);
     }
     // The recorder and the plotter are finished here, after the summary, not by the engine.
     let mut deferred_recorder = recorder.as_mut().map(Deferred);
@@ -111,6 +163,39 @@ pub fn run(args: &SimArgs) -> Result<(), Failure> {
     }
     let result = coop_engine::run(&scenario, &options, &mut observers);
     drop(observers);
+    // A fault that stopped the run is an event of the live view and of the recording.
+    if let Err(coop_engine::SimError::Agent {
+        agent,
+        step,
+        t_s,
+        fault,
+        ..
+    }) = &result
+    {
+        let event = coop_live::Event {
+            t_s: *t_s,
+            level: coop_live::Level::Error,
+            process: format!("agent {agent}"),
+            what: format!("stopped the run at step {step}: {fault}"),
+        };
+        if let Some(r) = recorder.as_mut() {
+            r.scene.event(&mut r.recorder, &event);
+        }
+        if let Some(l) = live_observer.as_mut() {
+            l.event(event);
+        }
+    }
+    if let Some(server) = live {
+        let stats = server.finish();
+        if !args.quiet && stats.frames_dropped + stats.events_dropped > 0 {
+            eprintln!(
+                "coop sim: the live view dropped {} of {} frames and {} events (its queue was full)",
+                stats.frames_dropped,
+                stats.frames_queued + stats.frames_dropped,
+                stats.events_dropped
+            );
+        }
+    }
     // A run an agent stopped still has a summary (of the steps run, saying where and why),
     // written like any other before the command fails.
     let (result, stopped) = match result {
@@ -148,7 +233,7 @@ pub fn run(args: &SimArgs) -> Result<(), Failure> {
             false
         }
         Err(e) => {
-            failed.push(format!("{e} ({} not written)", r.path().display()));
+            failed.push(format!("{e} ({} not written)", r.recorder.path().display()));
             false
         }
     });
@@ -207,6 +292,12 @@ impl<O: RunObserver> RunObserver for Deferred<'_, O> {
     }
     fn edge(&mut self, index: usize, sample: &EdgeSample<'_>) {
         self.0.edge(index, sample);
+    }
+    fn wants_links(&self) -> bool {
+        self.0.wants_links()
+    }
+    fn link(&mut self, index: usize, sample: &LinkSample<'_>) {
+        self.0.link(index, sample);
     }
     fn finish(&mut self) -> Result<(), ObserverError> {
         Ok(())
