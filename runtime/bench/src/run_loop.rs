@@ -100,6 +100,7 @@ pub fn run(args: &LoopArgs) -> Result<LoopReport, BenchError> {
         mode: Mode::RealTime,
         duration_s: Some(args.duration),
         record: None,
+        live: None,
         restart: Some(Restart::Never),
         method: None,
         cpu0: args.pin,

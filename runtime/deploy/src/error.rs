@@ -33,6 +33,9 @@ pub enum DeployError {
     Links(#[from] SimError),
     #[error(transparent)]
     Record(#[from] RecordError),
+    /// The live view (`coop run --live`) could not start.
+    #[error(transparent)]
+    Live(Box<coop_live::LiveError>),
     #[error(transparent)]
     Robot(#[from] RobotError),
     #[error(transparent)]
@@ -115,6 +118,12 @@ pub enum DeployError {
         #[source]
         source: serde_json::Error,
     },
+}
+
+impl From<coop_live::LiveError> for DeployError {
+    fn from(e: coop_live::LiveError) -> Self {
+        DeployError::Live(Box::new(e))
+    }
 }
 
 impl From<ScenarioError> for DeployError {

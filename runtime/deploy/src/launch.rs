@@ -54,6 +54,9 @@ pub struct LaunchOptions {
     /// The method instead of the file's (`--method`), passed to every child.
     pub method: Option<String>,
     pub record: Option<PathBuf>,
+    /// Serve the live view (Foxglove WebSocket protocol) from the recorder process at this
+    /// address (`coop run --live`).
+    pub live: Option<std::net::SocketAddr>,
     /// Overrides every process's policy (the scenario's per agent, `never` for the emulator).
     pub restart: Option<Restart>,
     /// First CPU to pin agents to (agent i on cpu0 + i, modulo the CPUs); None: no pinning.
@@ -493,6 +496,10 @@ pub fn run(
     if let Some(r) = &opts.record {
         args.push("--mcap".into());
         args.push(r.display().to_string());
+    }
+    if let Some(addr) = &opts.live {
+        args.push("--live".into());
+        args.push(addr.to_string());
     }
     args.extend(common.clone());
     procs.push(Proc {

@@ -13,7 +13,10 @@ use coop_engine::summary::{LinkSummary, Summary};
 use coop_engine::{self, build};
 use coop_record::{ExtraChannel, McapRecorder};
 use coop_transport::{Receiver, TransportNode};
+use coop_engine::observe::LinkSample;
+use coop_live::{Event, Layout, Level, LiveObserver, LiveOptions, LiveServer, SceneRecorder, TimingFrame};
 use std::collections::VecDeque;
+use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -158,6 +161,10 @@ struct Aggregate {
     /// The run's events so far, and their MCAP channel `/events`.
     events: Vec<super::launch::ProcessEvent>,
     events_channel: Option<ExtraChannel>,
+    /// The well-known scene messages in the MCAP (`/scene`, `/tf`, `/log`).
+    scene: Option<SceneRecorder>,
+    /// The live view's observer (`coop run --live`): it only copies and queues.
+    live: Option<LiveObserver>,
 }
 
 /// JSON Schema of the `/events` messages.
@@ -232,19 +239,23 @@ impl Aggregate {
             };
             let (ta, tb) = (tick(sa), tick(sb));
             let (ledger_j, err) = self.stats.edge(e, k, t, &end(sa, &ta), &end(sb, &tb));
+            let sample = EdgeSample {
+                t_s: t,
+                wave_a: &ta.wave,
+                wave_b: &tb.wave,
+                power_a_w: ta.power_w,
+                power_b_w: tb.power_w,
+                ledger_j,
+                error_m: err,
+            };
             if let Some(m) = self.mcap.as_mut() {
-                m.edge(
-                    e,
-                    &EdgeSample {
-                        t_s: t,
-                        wave_a: &ta.wave,
-                        wave_b: &tb.wave,
-                        power_a_w: ta.power_w,
-                        power_b_w: tb.power_w,
-                        ledger_j,
-                        error_m: err,
-                    },
-                );
+                m.edge(e, &sample);
+                if let Some(scene) = self.scene.as_mut() {
+                    scene.edge(m, e, &sample);
+                }
+            }
+            if let Some(live) = self.live.as_mut() {
+                live.edge(e, &sample);
             }
         }
         let complete = samples.iter().all(Option::is_some);
@@ -262,24 +273,44 @@ impl Aggregate {
                 },
                 original[i].is_none(),
             );
+            let sample = AgentSample {
+                t_s: t,
+                q: &s.q[..n],
+                q_dot: &s.q_dot[..n],
+                z: &s.z,
+                z_dot: &s.z_dot,
+                r: &s.r,
+                tau: &s.tau[..m],
+                tau_c: &s.tau_c,
+                energy_j: s.energy_j,
+                storage_j: s.storage_j,
+                outline: &s.outline[..s.outline_len as usize],
+                singular: s.singular != 0,
+            };
+            if let Some(live) = self.live.as_mut() {
+                live.agent(i, &sample);
+                if original[i].is_some() {
+                    let x = &s.timing;
+                    live.timing(
+                        i,
+                        t,
+                        &TimingFrame {
+                            present: true,
+                            k: s.k,
+                            cycles: x.cycles,
+                            deadline_misses: x.deadline_misses,
+                            skipped: x.skipped,
+                            wake_latency_ns: x.wake_latency_ns,
+                            compute_ns: x.compute_ns,
+                        },
+                    );
+                }
+            }
             if let Some(rec) = self.mcap.as_mut() {
-                rec.agent(
-                    i,
-                    &AgentSample {
-                        t_s: t,
-                        q: &s.q[..n],
-                        q_dot: &s.q_dot[..n],
-                        z: &s.z,
-                        z_dot: &s.z_dot,
-                        r: &s.r,
-                        tau: &s.tau[..m],
-                        tau_c: &s.tau_c,
-                        energy_j: s.energy_j,
-                        storage_j: s.storage_j,
-                        outline: &s.outline[..s.outline_len as usize],
-                        singular: s.singular != 0,
-                    },
-                );
+                rec.agent(i, &sample);
+                if let Some(scene) = self.scene.as_mut() {
+                    scene.agent(rec, i, &sample);
+                }
                 // Timing only for cycles that ran (not for a held sample).
                 if let (Some(ch), Some(_)) = (self.timing.get(i), &original[i]) {
                     rec.write_json(*ch, t, timing_json(s).as_bytes());
@@ -317,7 +348,45 @@ impl Aggregate {
             }
             self.last[i] = Some(*s);
         }
+        if self.live.is_some() {
+            self.links(t, samples);
+        }
         self.stats.end_step(complete);
+    }
+
+    /// Every directed link's ledger so far, from its two ends' counters, to the live view (the
+    /// emulator's own counters, lost and in flight, come only at the end).
+    fn links(&mut self, t: f64, samples: &[Option<AgentOut>]) {
+        let Some(live) = self.live.as_mut() else {
+            return;
+        };
+        let counters = |agent: usize, e: usize| {
+            samples[agent].as_ref().and_then(|s| {
+                s.end[..s.ends as usize]
+                    .iter()
+                    .find(|x| x.edge as usize == e)
+                    .map(EndOut::counters)
+            })
+        };
+        for (e, spec) in self.sc.edges.iter().enumerate() {
+            let ends = [spec.a, spec.b];
+            for d in 0..2 {
+                let (Some(sender), Some(receiver)) =
+                    (counters(ends[d], e), counters(ends[1 - d], e))
+                else {
+                    continue;
+                };
+                live.link(
+                    2 * e + d,
+                    &LinkSample {
+                        t_s: t,
+                        sender: &sender,
+                        receiver: &receiver,
+                        link: None,
+                    },
+                );
+            }
+        }
     }
 
     /// Events in agent `i`'s new sample `s`: a stall (its loop woke far too late: the process
@@ -329,6 +398,7 @@ impl Aggregate {
         let mut new = Vec::new();
         if s.timing.stalls > before.map_or(0, |b| b.timing.stalls) {
             new.push((
+                Level::Warning,
                 s.timing.last_stall_k as f64 * ts,
                 format!(
                     "stalled: its loop woke {:.1} ms late at step {} (stopped or starved); {} stall(s) so far",
@@ -350,21 +420,36 @@ impl Aggregate {
             if was != x.silent {
                 let e = &self.sc.edges[x.edge as usize];
                 let peer = &self.sc.agents[if x.slot == 0 { e.b } else { e.a }].name;
-                let what = if x.silent != 0 {
-                    format!(
-                        "no packets from {peer} for {} ms",
-                        super::agent::SILENCE_NS / 1_000_000
+                let (level, what) = if x.silent != 0 {
+                    (
+                        Level::Warning,
+                        format!(
+                            "no packets from {peer} for {} ms",
+                            super::agent::SILENCE_NS / 1_000_000
+                        ),
                     )
                 } else {
-                    format!("packets from {peer} again")
+                    (Level::Info, format!("packets from {peer} again"))
                 };
-                new.push((s.t_s, what));
+                new.push((level, s.t_s, what));
             }
         }
-        for (t_s, what) in new {
+        for (level, t_s, what) in new {
             if let (Some(m), Some(ch)) = (self.mcap.as_mut(), self.events_channel) {
                 let json = serde_json::json!({ "t": t_s, "process": name, "what": what });
                 m.write_json(ch, t_s, json.to_string().as_bytes());
+            }
+            let event = Event {
+                t_s,
+                level,
+                process: name.clone(),
+                what: what.clone(),
+            };
+            if let (Some(m), Some(scene)) = (self.mcap.as_mut(), self.scene.as_mut()) {
+                scene.event(m, &event);
+            }
+            if let Some(live) = self.live.as_mut() {
+                live.event(event);
             }
             self.events.push(super::launch::ProcessEvent {
                 t_s,
@@ -446,8 +531,14 @@ impl Rounds {
     }
 }
 
-/// Runs the recorder until Finish; writes the report to `report` and closes `mcap`.
-pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> Result<(), DeployError> {
+/// Runs the recorder until Finish; writes the report to `report` and closes `mcap`. With
+/// `live`, it also serves the live view there (port 0: any free port; the address is printed).
+pub fn run(
+    ctl: Control,
+    mcap: Option<PathBuf>,
+    report: PathBuf,
+    live: Option<SocketAddr>,
+) -> Result<(), DeployError> {
     let sc = ctl.scenario.clone();
     let node_t = TransportNode::named(RECORDER).create()?;
     // Across hosts: this host's agents over iceoryx2, the others' samples over Zenoh.
@@ -473,8 +564,37 @@ pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> Result<(), D
     };
     let mut timing = Vec::new();
     let mut events_channel = None;
+    let meta = coop_engine::meta(&sc);
+    let mut scene = recorder
+        .as_ref()
+        .map(|_| SceneRecorder::new(Layout::of(&sc)));
+    // The live view: served off the recorder's thread, fed by an observer that never waits.
+    let mut server = match live {
+        Some(addr) => {
+            let s = LiveServer::start(
+                addr,
+                Layout::of(&sc),
+                ctl.mode == Mode::RealTime,
+                LiveOptions::default(),
+            )?;
+            eprintln!(
+                "coop record: live view on {} (Foxglove: Open connection, Foxglove WebSocket)",
+                s.url()
+            );
+            Some(s)
+        }
+        None => None,
+    };
+    let mut live = server.as_ref().map(LiveServer::observer);
+    if let Some(l) = live.as_mut() {
+        // Only queues the run's start event: it cannot fail.
+        let _ = l.start(&meta);
+    }
     if let Some(r) = recorder.as_mut() {
-        r.start_run(&coop_engine::meta(&sc))?;
+        r.start_run(&meta)?;
+        if let Some(s) = scene.as_mut() {
+            s.start(r, &meta)?;
+        }
         if ctl.mode == Mode::RealTime {
             events_channel = Some(r.add_json_channel("/events", "coop.RunEvent", EVENT_SCHEMA)?);
             for a in &sc.agents {
@@ -501,6 +621,8 @@ pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> Result<(), D
         timing,
         events: Vec::new(),
         events_channel,
+        scene,
+        live,
         sc: sc.clone(),
     };
     if let (Some(x), Mode::LockStep) = (&across, ctl.mode) {
@@ -563,8 +685,16 @@ pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> Result<(), D
                 }
                 let summary = agg.summary(max_k);
                 // A recording that failed does not stop the summary: both are reported.
+                if let Some(l) = agg.live.as_mut() {
+                    let _ = l.finish();
+                }
                 let recording_error = match agg.mcap.take() {
-                    Some(mut m) => m.finish().err().map(|e| e.to_string()),
+                    Some(mut m) => {
+                        if let Some(s) = agg.scene.as_mut() {
+                            s.finish(&mut m);
+                        }
+                        m.finish().err().map(|e| e.to_string())
+                    }
                     None => None,
                 };
                 let rep = RecorderReport {
@@ -580,6 +710,10 @@ pub fn run(ctl: Control, mcap: Option<PathBuf>, report: PathBuf) -> Result<(), D
                 std::fs::write(&report, json)
                     .map_err(|e| DeployError::file("writing", &report, e))?;
                 port.ack(Phase::Finish, max_k)?;
+                // The live view's last messages go out while the launcher stops the others.
+                if let Some(s) = server.take() {
+                    s.finish();
+                }
                 // Wait for Stop (bounded by the launcher-silence limit).
                 loop {
                     if let (Phase::Stop, _) = port.next_tick()? {

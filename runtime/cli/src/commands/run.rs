@@ -19,6 +19,10 @@ pub struct RunArgs {
     /// Record every step of every agent and edge into an MCAP file.
     #[arg(long)]
     pub record: Option<PathBuf>,
+    /// Serve a live view (Foxglove WebSocket protocol) from the recorder process on ADDR: PORT
+    /// or IP:PORT, default 127.0.0.1:8765 (this machine only; give an address to serve others).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = coop_live::DEFAULT_ADDR)]
+    pub live: Option<String>,
     /// Override the scenario's duration (s).
     #[arg(long)]
     pub duration: Option<f64>,
@@ -122,6 +126,9 @@ pub struct RecordArgs {
     pub common: ChildArgs,
     #[arg(long)]
     pub mcap: Option<PathBuf>,
+    /// Serve the live view at this address.
+    #[arg(long)]
+    pub live: Option<std::net::SocketAddr>,
     /// Where to write the summary for the launcher (JSON).
     #[arg(long)]
     pub report: PathBuf,
@@ -181,7 +188,7 @@ pub fn netem(a: NetemArgs) -> Result<(), Failure> {
 
 pub fn record(a: RecordArgs) -> Result<(), Failure> {
     let ctl = control(&a.common)?;
-    record::run(ctl, a.mcap, a.report).map_err(|e| Failure::Runtime(anyhow::Error::from(e)))
+    record::run(ctl, a.mcap, a.report, a.live).map_err(|e| Failure::Runtime(anyhow::Error::from(e)))
 }
 
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
@@ -195,7 +202,17 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     )?;
     // What only `coop run` needs (coop check reports it too), as bad input before any process.
     scenario.check_runnable()?;
+    let live = match &args.live {
+        Some(addr) => Some(coop_live::parse_addr(addr).map_err(|e| Failure::BadInput(e.into()))?),
+        None => None,
+    };
     if scenario.spans_hosts() && args.host.is_none() {
+        if live.is_some() {
+            // Every host's recorder would serve on the one address.
+            return Err(Failure::BadInput(anyhow::anyhow!(
+                "--live with a scenario of [[hosts]] run all here: give --host NAME (each host's recorder serves its own live view)"
+            )));
+        }
         let s = super::run_hosts::run_every_host_here(args, &scenario)?;
         if !args.quiet {
             print!("{}", s.summary.table());
@@ -220,6 +237,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         duration_s: args.duration,
         method: args.method.clone(),
         record: args.record.clone(),
+        live,
         restart: args.restart,
         cpu0: args.pin,
         fifo: args.fifo,
