@@ -38,7 +38,7 @@ if [ "$(id -u)" = 0 ]; then export CI="${CI:-1}"; fi
 cargo build --workspace --all-targets
 # The FCI exchange tests (coop's client against the emulator, 1 kHz UDP in one process) are
 # real-time tests too: in the parallel pass they compete for the two cores and miss deadlines.
-realtime='binary(panda_example) | binary(deploy_guide) | binary(doctor_cli) | binary(doctor_emulators) | binary(fci_pylibfranka) | binary(franka_gripper) | binary(run_realtime) | binary(run_hardware) | binary(run_faults) | binary(run_signals) | binary(run_hosts) | binary(elisa3_station) | binary(rt_periodic)'
+realtime='binary(panda_example) | binary(deploy_guide) | binary(doctor_cli) | binary(doctor_emulators) | binary(fci_pylibfranka) | binary(franka_gripper) | binary(run_realtime) | binary(run_hardware) | binary(run_faults) | binary(run_signals) | binary(run_hosts) | binary(live_view) | binary(elisa3_station) | binary(rt_periodic)'
 realtime="$realtime | binary(/^franka_(backend|client_emulator|client_modes|contact|emulator_hardening|motion_generators|no_alloc)$/)"
 # Every pass runs even when an earlier one failed, so one run shows every failure.
 failed=0

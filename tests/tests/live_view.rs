@@ -1,0 +1,130 @@
+//! The live view (`--live`) with a real Foxglove WebSocket client, against the real `coop`
+//! binary: during a `coop sim --pace realtime` and during a `coop run`, the client gets the
+//! advertisement, subscribes to every channel, and receives messages on every one in the
+//! encoding it advertised (JSON that parses, protobuf that decodes as Foxglove's well-known
+//! message of its schema), at a rate near the live view's 30 Hz. Rates are bounded loosely: the
+//! machine is shared and noisy.
+
+#[path = "support/foxglove_ws.rs"]
+mod foxglove_ws;
+#[path = "support/run.rs"]
+mod support;
+
+use std::net::SocketAddr;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+use support::*;
+
+/// The address in a `... live view on ws://ADDR ...` line.
+fn live_addr(line: &str) -> SocketAddr {
+    let at = line.find("ws://").expect("a ws:// address") + 5;
+    let addr: String = line[at..]
+        .chars()
+        .take_while(|c| !c.is_whitespace())
+        .collect();
+    addr.parse()
+        .unwrap_or_else(|e| panic!("{addr:?} in {line:?}: {e}"))
+}
+
+/// The topics a two-agent, one-edge scenario has.
+fn two_arm_topics(timing: bool) -> Vec<String> {
+    let mut t: Vec<String> = [
+        "/agent/arm_a",
+        "/agent/arm_b",
+        "/edge/arm_a-arm_b",
+        "/link/arm_a-arm_b",
+        "/link/arm_b-arm_a",
+        "/scene",
+        "/tf",
+        "/log",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    if timing {
+        t.push("/timing/arm_a".into());
+        t.push("/timing/arm_b".into());
+    }
+    t.sort();
+    t
+}
+
+fn check(seen: &foxglove_ws::Seen, timing: bool) {
+    assert_eq!(
+        seen.subprotocol.as_deref(),
+        Some("foxglove.websocket.v1"),
+        "the server speaks the Foxglove protocol"
+    );
+    let mut topics: Vec<String> = seen.topics().iter().map(|s| s.to_string()).collect();
+    topics.sort();
+    assert_eq!(topics, two_arm_topics(timing));
+    assert_eq!(seen.channel("/scene").schema_name, "foxglove.SceneUpdate");
+    assert_eq!(seen.channel("/tf").schema_name, "foxglove.FrameTransforms");
+    assert_eq!(seen.channel("/log").schema_name, "foxglove.Log");
+    seen.assert_every_channel_decodes();
+    // 30 Hz nominal; loose bounds for a noisy machine.
+    let secs = seen.listened.as_secs_f64().max(0.5);
+    for topic in ["/scene", "/agent/arm_a", "/edge/arm_a-arm_b"] {
+        let rate = seen.on(topic).count as f64 / secs;
+        assert!(
+            (3.0..=120.0).contains(&rate),
+            "{topic}: {rate:.1} Hz over {secs:.2} s ({:?})",
+            seen.counts()
+        );
+    }
+    // The scene has both arms as line strips.
+    use foxglove::Decode;
+    let scene = foxglove::messages::SceneUpdate::decode(&seen.on("/scene").first[..]).unwrap();
+    for arm in ["agent/arm_a", "agent/arm_b"] {
+        let e = scene
+            .entities
+            .iter()
+            .find(|e| e.id == arm)
+            .unwrap_or_else(|| panic!("{arm} not in the scene"));
+        assert_eq!(e.frame_id, "world");
+        assert!(e.lines[0].points.len() >= 3, "{arm}: an arm's outline");
+    }
+    assert!(scene.entities.iter().any(|e| e.id == "consensus"));
+}
+
+#[test]
+fn sim_live_view_serves_every_channel() {
+    let sc = scenario("paper-s2-rpbc-two-arms.toml");
+    let mut child = Command::new(coop())
+        .args(["sim", "-q", "--duration", "3", "--pace", "realtime", "--live", "0"])
+        .arg(&sc)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = StderrLines::of(&mut child);
+    let line = err.wait_line("live view on", Duration::from_secs(30));
+    let addr = live_addr(&line);
+    assert!(addr.ip().is_loopback(), "a bare port serves this machine only: {line}");
+    // Until the run's end (3 s) and the server's close.
+    let seen = foxglove_ws::watch(addr, Duration::from_secs(10), Duration::from_secs(8));
+    let status = child.wait().unwrap();
+    assert!(status.success(), "coop sim failed: {:?}", err.seen);
+    check(&seen, false);
+    // The run's end is logged.
+    use foxglove::Decode;
+    let log = seen.on("/log");
+    let first = foxglove::messages::Log::decode(&log.first[..]).unwrap();
+    assert!(!first.message.is_empty());
+}
+
+#[test]
+fn run_live_view_serves_every_channel() {
+    let sc = scenario("paper-s2-rpbc-two-arms.toml");
+    let mut run = Launch::start(&[sc.to_str().unwrap(), "-q", "--duration", "3", "--live", "0"]);
+    let line = run.wait_line("live view on", Duration::from_secs(30));
+    let addr = live_addr(&line);
+    assert!(addr.ip().is_loopback(), "{line}");
+    let seen = foxglove_ws::watch(addr, Duration::from_secs(10), Duration::from_secs(8));
+    let (status, err) = run.finish(Duration::from_secs(30));
+    assert!(status.success(), "coop run failed: {err}");
+    check(&seen, true);
+    // The timing channels carry the agents' loop figures.
+    let t: serde_json::Value = serde_json::from_slice(&seen.on("/timing/arm_a").first).unwrap();
+    assert!(t["cycles"].as_u64().unwrap() >= 1, "{t}");
+}
