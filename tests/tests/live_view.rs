@@ -52,7 +52,7 @@ fn two_arm_topics(timing: bool) -> Vec<String> {
 fn check(seen: &foxglove_ws::Seen, timing: bool) {
     assert_eq!(
         seen.subprotocol.as_deref(),
-        Some("foxglove.websocket.v1"),
+        Some("foxglove.sdk.v1"),
         "the server speaks the Foxglove protocol"
     );
     let mut topics: Vec<String> = seen.topics().iter().map(|s| s.to_string()).collect();

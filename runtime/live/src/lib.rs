@@ -1,7 +1,7 @@
 //! The live view of a run in Foxglove, and the same 3D scene in its MCAP recording.
 //!
-//! A [`LiveServer`] serves the Foxglove WebSocket protocol (`foxglove.websocket.v1`, the
-//! `foxglove` crate) on 127.0.0.1 unless told another address. Its [`LiveObserver`] is a
+//! A [`LiveServer`] serves the Foxglove WebSocket protocol (the `foxglove` crate's server; its
+//! WebSocket subprotocol is `foxglove.sdk.v1`) on 127.0.0.1 unless told another address. Its [`LiveObserver`] is a
 //! [`coop_engine::observe::RunObserver`] outside the real-time loops: `coop sim` adds it to its
 //! observers, and the recorder process of `coop run` feeds it the rounds it rebuilds. The
 //! observer copies one step in every `1 / rate_hz` of wall time into a [`Frame`] and hands it to

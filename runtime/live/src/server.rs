@@ -62,6 +62,8 @@ pub(crate) struct Counters {
 
 /// A running live view.
 pub struct LiveServer {
+    /// The channels' context: the server holds it weakly, so it lives here.
+    _context: Arc<Context>,
     addr: SocketAddr,
     handle: Option<WebSocketServerHandle>,
     tx: SyncSender<Msg>,
@@ -125,6 +127,7 @@ impl LiveServer {
             })
             .map_err(LiveError::Thread)?;
         Ok(Self {
+            _context: ctx,
             addr: local,
             handle: Some(handle),
             tx,

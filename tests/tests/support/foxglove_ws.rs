@@ -1,6 +1,8 @@
-//! A minimal Foxglove WebSocket protocol client (`foxglove.websocket.v1`) for the live-view
-//! tests: connects, waits for the advertised channels, subscribes to every one and counts what
-//! arrives on each, keeping the first message of each.
+//! A minimal Foxglove WebSocket protocol client for the live-view tests. It offers the
+//! subprotocol `foxglove.sdk.v1`: the foxglove crate's server (0.30) negotiates only that one and
+//! `foxglove.sdk.v1.1`, and answers the older `foxglove.websocket.v1` with a 400. The client
+//! connects, waits for the advertised channels, subscribes to every one and counts what arrives
+//! on each, keeping the first message of each.
 
 #![allow(dead_code)]
 
@@ -59,7 +61,7 @@ pub fn watch(addr: SocketAddr, connect_within: Duration, listen: Duration) -> Se
     let mut request = format!("ws://{addr}").into_client_request().unwrap();
     request.headers_mut().insert(
         "Sec-WebSocket-Protocol",
-        "foxglove.websocket.v1".parse().unwrap(),
+        "foxglove.sdk.v1".parse().unwrap(),
     );
     let (mut ws, response) = tungstenite::client(request, stream).expect("WebSocket handshake");
     let subprotocol = response
