@@ -91,7 +91,16 @@ fn check(seen: &foxglove_ws::Seen, timing: bool) {
 fn sim_live_view_serves_every_channel() {
     let sc = scenario("paper-s2-rpbc-two-arms.toml");
     let mut child = Command::new(coop())
-        .args(["sim", "-q", "--duration", "3", "--pace", "realtime", "--live", "0"])
+        .args([
+            "sim",
+            "-q",
+            "--duration",
+            "3",
+            "--pace",
+            "realtime",
+            "--live",
+            "0",
+        ])
         .arg(&sc)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -100,7 +109,10 @@ fn sim_live_view_serves_every_channel() {
     let mut err = StderrLines::of(&mut child);
     let line = err.wait_line("live view on", Duration::from_secs(30));
     let addr = live_addr(&line);
-    assert!(addr.ip().is_loopback(), "a bare port serves this machine only: {line}");
+    assert!(
+        addr.ip().is_loopback(),
+        "a bare port serves this machine only: {line}"
+    );
     // Until the run's end (3 s) and the server's close.
     let seen = foxglove_ws::watch(addr, Duration::from_secs(10), Duration::from_secs(8));
     let status = child.wait().unwrap();

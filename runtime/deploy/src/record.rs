@@ -7,14 +7,16 @@ use super::control::{Control, Mode};
 use super::error::DeployError;
 use super::wire::{AgentOut, EndOut, Phase, RECORDER};
 use coop_engine::agent::V2;
+use coop_engine::observe::LinkSample;
 use coop_engine::observe::{AgentSample, EdgeSample, RunObserver};
 use coop_engine::stats::{AgentEnd, AgentStep, EndSample, RunStats};
 use coop_engine::summary::{LinkSummary, Summary};
 use coop_engine::{self, build};
+use coop_live::{
+    Event, Layout, Level, LiveObserver, LiveOptions, LiveServer, SceneRecorder, TimingFrame,
+};
 use coop_record::{ExtraChannel, McapRecorder};
 use coop_transport::{Receiver, TransportNode};
-use coop_engine::observe::LinkSample;
-use coop_live::{Event, Layout, Level, LiveObserver, LiveOptions, LiveServer, SceneRecorder, TimingFrame};
 use std::collections::VecDeque;
 use std::net::SocketAddr;
 use std::path::PathBuf;

@@ -11,9 +11,9 @@ use super::frame::{Event, Frame, Level};
 use super::layout::{AgentShape, Layout};
 use super::topics::WORLD;
 use foxglove::messages::{
-    log, line_primitive, Color, CubePrimitive, CylinderPrimitive, FrameTransform,
-    FrameTransforms, LinePrimitive, Log, Point3, Pose, Quaternion, SceneEntity, SceneUpdate,
-    SpherePrimitive, TextPrimitive, Timestamp, Vector3,
+    line_primitive, log, Color, CubePrimitive, CylinderPrimitive, FrameTransform, FrameTransforms,
+    LinePrimitive, Log, Point3, Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive,
+    TextPrimitive, Timestamp, Vector3,
 };
 
 /// Diameter of a joint's ball (m).

@@ -69,7 +69,13 @@ impl SceneRecorder {
         Ok(())
     }
 
-    fn write<T: Encode>(buf: &mut Vec<u8>, rec: &mut McapRecorder, ch: ExtraChannel, t_s: f64, msg: &T) {
+    fn write<T: Encode>(
+        buf: &mut Vec<u8>,
+        rec: &mut McapRecorder,
+        ch: ExtraChannel,
+        t_s: f64,
+        msg: &T,
+    ) {
         buf.clear();
         if msg.encode(buf).is_ok() {
             rec.write_json(ch, t_s, buf);
@@ -81,7 +87,10 @@ impl SceneRecorder {
             return;
         };
         let ts = timestamp(frame.t_s, 0);
-        let (update, transforms) = (self.builder.scene(frame, ts), self.builder.transforms(frame, ts));
+        let (update, transforms) = (
+            self.builder.scene(frame, ts),
+            self.builder.transforms(frame, ts),
+        );
         let t_s = frame.t_s;
         Self::write(&mut self.buf, rec, scene, t_s, &update);
         Self::write(&mut self.buf, rec, tf, t_s, &transforms);

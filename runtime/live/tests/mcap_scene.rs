@@ -12,7 +12,8 @@ use foxglove::{Decode, Encode};
 use std::path::Path;
 
 fn scenario() -> coop_scenario::Scenario {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper-s2-rpbc-two-arms.toml");
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper-s2-rpbc-two-arms.toml");
     coop_scenario::load(&path).unwrap()
 }
 
@@ -70,7 +71,11 @@ fn recording_carries_the_well_known_scene_messages() {
     }
     assert!(json > 2000, "the JSON channels are still there: {json}");
     // 1 s at 30 Hz of sample time, both ends included.
-    assert!((30..=32).contains(&scenes.len()), "{} scene updates", scenes.len());
+    assert!(
+        (30..=32).contains(&scenes.len()),
+        "{} scene updates",
+        scenes.len()
+    );
     assert_eq!(tfs, scenes.len());
     assert!(logs >= 2, "the run's start and end");
     // The arms move: the tip (last outline point) of arm_a differs between first and last.
@@ -80,7 +85,10 @@ fn recording_carries_the_well_known_scene_messages() {
         (p.x, p.y)
     };
     let (a, b) = (tip(&scenes[0].1), tip(&scenes.last().unwrap().1));
-    assert!((a.0 - b.0).abs() + (a.1 - b.1).abs() > 1e-3, "{a:?} -> {b:?}");
+    assert!(
+        (a.0 - b.0).abs() + (a.1 - b.1).abs() > 1e-3,
+        "{a:?} -> {b:?}"
+    );
     // Message log times are the sample time.
     assert_eq!(scenes[0].0, 0);
 }

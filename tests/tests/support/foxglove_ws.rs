@@ -59,10 +59,9 @@ pub fn watch(addr: SocketAddr, connect_within: Duration, listen: Duration) -> Se
         .set_read_timeout(Some(Duration::from_millis(200)))
         .unwrap();
     let mut request = format!("ws://{addr}").into_client_request().unwrap();
-    request.headers_mut().insert(
-        "Sec-WebSocket-Protocol",
-        "foxglove.sdk.v1".parse().unwrap(),
-    );
+    request
+        .headers_mut()
+        .insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
     let (mut ws, response) = tungstenite::client(request, stream).expect("WebSocket handshake");
     let subprotocol = response
         .headers()
@@ -106,10 +105,7 @@ pub fn watch(addr: SocketAddr, connect_within: Duration, listen: Duration) -> Se
                             topic: c["topic"].as_str().unwrap().to_string(),
                             encoding: c["encoding"].as_str().unwrap().to_string(),
                             schema_name: c["schemaName"].as_str().unwrap_or("").to_string(),
-                            schema_encoding: c["schemaEncoding"]
-                                .as_str()
-                                .unwrap_or("")
-                                .to_string(),
+                            schema_encoding: c["schemaEncoding"].as_str().unwrap_or("").to_string(),
                         });
                     }
                 }
@@ -176,7 +172,12 @@ impl Seen {
         use foxglove::Decode;
         for c in &self.channels {
             let r = self.on(&c.topic);
-            assert!(r.count >= 1, "no message on {} ({:?})", c.topic, self.counts());
+            assert!(
+                r.count >= 1,
+                "no message on {} ({:?})",
+                c.topic,
+                self.counts()
+            );
             match c.encoding.as_str() {
                 "json" => {
                     assert_eq!(c.schema_encoding, "jsonschema", "{c:?}");
@@ -188,9 +189,7 @@ impl Seen {
                     assert_eq!(c.schema_encoding, "protobuf", "{c:?}");
                     let ok = match c.schema_name.as_str() {
                         "foxglove.SceneUpdate" => SceneUpdate::decode(&r.first[..]).is_ok(),
-                        "foxglove.FrameTransforms" => {
-                            FrameTransforms::decode(&r.first[..]).is_ok()
-                        }
+                        "foxglove.FrameTransforms" => FrameTransforms::decode(&r.first[..]).is_ok(),
                         "foxglove.Log" => Log::decode(&r.first[..]).is_ok(),
                         other => panic!("{}: unexpected schema {other}", c.topic),
                     };

@@ -13,9 +13,9 @@ use coop_engine::observe::{
     AgentSample, EdgeSample, LinkSample, ObserverError, RunMeta, RunObserver,
 };
 use coop_engine::{self, SimOptions};
+use coop_live::{Layout, LiveServer, RecordingWithScene, SceneRecorder};
 use coop_output::AtomicFile;
 use coop_plot::PlotRecorder;
-use coop_live::{Layout, LiveServer, RecordingWithScene, SceneRecorder};
 use coop_record::McapRecorder;
 use std::path::PathBuf;
 
