@@ -140,3 +140,42 @@ fn run_live_view_serves_every_channel() {
     let t: serde_json::Value = serde_json::from_slice(&seen.on("/timing/arm_a").first).unwrap();
     assert!(t["cycles"].as_u64().unwrap() >= 1, "{t}");
 }
+
+#[test]
+fn a_client_that_never_reads_does_not_hold_the_run_back() {
+    // A run paced to the wall clock (4 s) with a client that subscribes to everything and then
+    // never reads: its socket buffers and the server's per-client backlog fill and drop, the
+    // run's own queue never waits, and the run ends (a generous bound, not a timing assertion).
+    let sc = scenario("paper-s2-rpbc-two-arms.toml");
+    let mut child = Command::new(coop())
+        .args([
+            "sim",
+            "-q",
+            "--duration",
+            "4",
+            "--pace",
+            "realtime",
+            "--live",
+            "0",
+        ])
+        .arg(&sc)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = StderrLines::of(&mut child);
+    let addr = live_addr(&err.wait_line("live view on", Duration::from_secs(30)));
+    let _stalled = foxglove_ws::subscribe_and_stall(addr, Duration::from_secs(10));
+    let end = std::time::Instant::now() + Duration::from_secs(60);
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if std::time::Instant::now() > end {
+            let _ = child.kill();
+            panic!("coop sim did not end with a stalled client: {:?}", err.seen);
+        }
+        err.next(Duration::from_millis(50));
+    };
+    assert!(status.success(), "coop sim failed: {:?}", err.seen);
+}

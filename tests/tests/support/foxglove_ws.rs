@@ -207,3 +207,41 @@ impl Seen {
             .collect()
     }
 }
+
+/// Connects, subscribes to every channel of the first advertisement, and returns the socket
+/// without reading from it again: a client that has stalled.
+pub fn subscribe_and_stall(
+    addr: SocketAddr,
+    connect_within: Duration,
+) -> tungstenite::WebSocket<TcpStream> {
+    let end = Instant::now() + connect_within;
+    let stream = loop {
+        match TcpStream::connect(addr) {
+            Ok(s) => break s,
+            Err(_) if Instant::now() < end => std::thread::sleep(Duration::from_millis(50)),
+            Err(e) => panic!("cannot connect to the live view at {addr}: {e}"),
+        }
+    };
+    let mut request = format!("ws://{addr}").into_client_request().unwrap();
+    request
+        .headers_mut()
+        .insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
+    let (mut ws, _) = tungstenite::client(request, stream).expect("WebSocket handshake");
+    loop {
+        if let Message::Text(t) = ws.read().expect("the advertisement") {
+            let v: serde_json::Value = serde_json::from_str(t.as_str()).unwrap();
+            if v["op"] == "advertise" {
+                let subs: Vec<serde_json::Value> = v["channels"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .enumerate()
+                    .map(|(i, c)| serde_json::json!({"id": i as u32 + 1, "channelId": c["id"]}))
+                    .collect();
+                let msg = serde_json::json!({"op": "subscribe", "subscriptions": subs});
+                ws.send(Message::Text(msg.to_string().into())).unwrap();
+                return ws;
+            }
+        }
+    }
+}
