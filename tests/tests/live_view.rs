@@ -3,7 +3,8 @@
 //! advertisement, subscribes to every channel, and receives messages on every one in the
 //! encoding it advertised (JSON that parses, protobuf that decodes as Foxglove's well-known
 //! message of its schema), at a rate near the live view's 30 Hz. Rates are bounded loosely: the
-//! machine is shared and noisy.
+//! machine is shared and noisy. And a client that subscribes and then never reads does not hold
+//! a paced `coop sim` back.
 
 #[path = "support/foxglove_ws.rs"]
 mod foxglove_ws;
