@@ -38,11 +38,31 @@ pub struct Sample {
 }
 
 /// Fixed-capacity queue of arrived, unused samples.
+///
+/// Which slots hold a sample is a bit mask, so that a step reads only the occupied slots (one
+/// or two at depth 0) and never the whole queue: at many agents the queue's 16 slots were most
+/// of the memory an edge side touched per step. The free slot taken is the lowest, as before.
 #[derive(Clone, Debug)]
 pub struct Playout {
     depth: u32,
-    slots: [Option<Sample>; SLOTS],
+    /// Bit `i` set: `slots[i]` holds a queued sample.
+    occupied: u32,
+    slots: [Sample; SLOTS],
     last_seq: Option<u64>,
+}
+
+const _: () = assert!(SLOTS <= 32, "the occupied mask has 32 bits");
+
+/// The indices of the set bits of `mask`, lowest first.
+fn bits(mut mask: u32) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        if mask == 0 {
+            return None;
+        }
+        let i = mask.trailing_zeros() as usize;
+        mask &= mask - 1;
+        Some(i)
+    })
 }
 
 impl Playout {
@@ -50,7 +70,13 @@ impl Playout {
     pub fn new(depth: u32) -> Self {
         Self {
             depth: depth.min(MAX_PLAYOUT_DEPTH),
-            slots: [None; SLOTS],
+            occupied: 0,
+            slots: [Sample {
+                seq: 0,
+                t_send_s: 0.0,
+                wave: [0.0; MAX_DIM],
+                energy_sent_j: 0.0,
+            }; SLOTS],
             last_seq: None,
         }
     }
@@ -64,10 +90,21 @@ impl Playout {
         self.last_seq
     }
 
+    fn get(&self, i: usize) -> Option<&Sample> {
+        (self.occupied & (1 << i) != 0).then(|| &self.slots[i])
+    }
+
+    fn put(&mut self, i: usize, sample: Sample) {
+        self.slots[i] = sample;
+        self.occupied |= 1 << i;
+    }
+
+    fn clear(&mut self, i: usize) {
+        self.occupied &= !(1 << i);
+    }
+
     fn oldest(&self) -> Option<usize> {
-        (0..SLOTS)
-            .filter(|&i| self.slots[i].is_some())
-            .min_by_key(|&i| self.slots[i].map_or(u64::MAX, |s| s.seq))
+        bits(self.occupied).min_by_key(|&i| self.slots[i].seq)
     }
 
     /// Samples buffered now: arrived, neither used nor dropped yet.
@@ -76,7 +113,7 @@ impl Playout {
     }
 
     fn queued(&self) -> u32 {
-        self.slots.iter().filter(|s| s.is_some()).count() as u32
+        self.occupied.count_ones()
     }
 
     /// Whether `sample` may be used at a tick at `t_now_s` (s).
@@ -86,9 +123,9 @@ impl Playout {
 
     /// The newest queued sample that is due at `t_now_s`, if any.
     fn newest_due(&self, t_now_s: f64) -> Option<usize> {
-        (0..SLOTS)
-            .filter(|&i| self.slots[i].is_some_and(|s| Self::due(&s, t_now_s)))
-            .max_by_key(|&i| self.slots[i].map_or(0, |s| s.seq))
+        bits(self.occupied)
+            .filter(|&i| Self::due(&self.slots[i], t_now_s))
+            .max_by_key(|&i| self.slots[i].seq)
     }
 
     /// Offer an arrived sample, with `t_now_s` (s) the receiver's clock at its latest step;
@@ -99,7 +136,7 @@ impl Playout {
     /// are due first, so a receiver that runs behind its sender is never starved.
     pub fn offer(&mut self, sample: Sample, t_now_s: f64) -> u64 {
         if self.last_seq.is_some_and(|last| sample.seq <= last)
-            || self.slots.iter().flatten().any(|s| s.seq == sample.seq)
+            || bits(self.occupied).any(|i| self.slots[i].seq == sample.seq)
         {
             return 1;
         }
@@ -107,23 +144,23 @@ impl Playout {
         if self.depth == 0 && Self::due(&sample, t_now_s) {
             // Newest wins among the samples that are due: at most one of them stays queued.
             if let Some(i) = self.newest_due(t_now_s) {
-                let held = self.slots[i].expect("occupied");
-                if held.seq > sample.seq {
+                if self.slots[i].seq > sample.seq {
                     return 1;
                 }
-                self.slots[i] = None;
+                self.clear(i);
                 displaced = 1;
             }
         }
-        if let Some(free) = self.slots.iter().position(|s| s.is_none()) {
-            self.slots[free] = Some(sample);
+        let free = (!self.occupied).trailing_zeros() as usize;
+        if free < SLOTS {
+            self.put(free, sample);
             return displaced;
         }
         let i = self.oldest().expect("full queue");
-        let oldest = self.slots[i].expect("occupied");
+        let oldest = self.slots[i];
         if Self::due(&oldest, t_now_s) && oldest.seq < sample.seq {
             // Full: drop the oldest of queue + offered.
-            self.slots[i] = Some(sample);
+            self.put(i, sample);
         }
         displaced + 1
     }
@@ -136,11 +173,12 @@ impl Playout {
             let Some(i) = self.newest_due(t_now_s) else {
                 return (None, 0);
             };
-            let newest = self.slots[i].take().expect("occupied");
+            let newest = self.slots[i];
+            self.clear(i);
             let mut dropped = 0;
-            for slot in self.slots.iter_mut() {
-                if slot.is_some_and(|s| s.seq < newest.seq) {
-                    *slot = None;
+            for j in bits(self.occupied) {
+                if self.slots[j].seq < newest.seq {
+                    self.clear(j);
                     dropped += 1;
                 }
             }
@@ -150,7 +188,7 @@ impl Playout {
         let Some(i) = self.oldest() else {
             return (None, 0);
         };
-        let oldest = self.slots[i].expect("occupied");
+        let oldest = self.slots[i];
         if !Self::due(&oldest, t_now_s) {
             // Every queued sample is as new or newer (one sender stamps in sequence order).
             return (None, 0);
@@ -159,18 +197,18 @@ impl Playout {
         if !in_order && self.queued() <= self.depth {
             return (None, 0); // wait for the hole to fill
         }
-        self.slots[i] = None;
+        self.clear(i);
         self.last_seq = Some(oldest.seq);
         let mut dropped = 0;
         // Bound the latency: at most `depth` due samples stay queued (ones not yet due wait).
         while self.queued() > self.depth {
             let j = self.oldest().expect("queued");
-            if !self.slots[j].is_some_and(|s| Self::due(&s, t_now_s)) {
+            if !self.get(j).is_some_and(|s| Self::due(s, t_now_s)) {
                 break;
             }
             // Dropped samples count as consumed, so the next queued one is in order.
-            self.last_seq = self.slots[j].map(|s| s.seq);
-            self.slots[j] = None;
+            self.last_seq = Some(self.slots[j].seq);
+            self.clear(j);
             dropped += 1;
         }
         (Some(oldest), dropped)
