@@ -363,9 +363,9 @@ impl LinkConfig {
                     let u = (sub_seed(seed, 9) >> 11) as f64 / (1u64 << 53) as f64;
                     t_min_s + u * (t_max_s - t_min_s)
                 });
-                DelayModel::RandomWalk(RandomWalkDelay::new(
+                DelayModel::RandomWalk(Box::new(RandomWalkDelay::new(
                     *t_min_s, *t_max_s, *max_rate, initial, seed,
-                ))
+                )))
             }
             DelayConfig::Trace { loaded, .. } => DelayModel::Trace(
                 loaded

@@ -302,8 +302,9 @@ fn first_data_line(text: &str) -> usize {
 pub enum DelayModel {
     /// `T = delay_s` always.
     Constant { delay_s: f64 },
-    /// Bounded random walk.
-    RandomWalk(RandomWalkDelay),
+    /// Bounded random walk (boxed: its generator is most of a link's size, and most links have
+    /// a constant delay).
+    RandomWalk(Box<RandomWalkDelay>),
     /// Replay of a recorded trace.
     Trace(DelayTrace),
 }
@@ -339,7 +340,7 @@ mod tests {
 
     #[test]
     fn random_walk_stays_in_bounds_and_rate_limited() {
-        let mut w = DelayModel::RandomWalk(RandomWalkDelay::new(0.3, 1.0, 0.5, 0.65, 42));
+        let mut w = DelayModel::RandomWalk(Box::new(RandomWalkDelay::new(0.3, 1.0, 0.5, 0.65, 42)));
         let ts = 1e-3;
         let mut prev = w.delay_at(0.0);
         let (mut lo, mut hi) = (prev, prev);

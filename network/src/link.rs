@@ -1,5 +1,8 @@
-//! One directed in-process link: delay, loss, reordering and duplication applied to packets, with a
-//! preallocated in-flight heap (no allocation per packet once built).
+//! One directed in-process link: delay, loss, reordering and duplication applied to packets, with an
+//! in-flight heap bounded by the link's capacity. The heap grows with the packets actually in
+//! flight (a link of one period's delay holds one or two, not its capacity's worth), so once a
+//! link has held its most packets nothing more is allocated; the generator of the loss,
+//! reordering and duplication draws exists only on a link that draws.
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -105,16 +108,25 @@ pub struct Link {
     loss: LossModel,
     reorder: Option<Reorder>,
     duplicate: Option<Duplicate>,
-    rng: ChaCha8Rng,
+    /// Seeds `rng` when a model that draws is added.
+    seed: u64,
+    /// Only on a link that draws (loss, reordering, duplication): boxed, it is most of a link's
+    /// size and a lossless link never touches it.
+    rng: Option<Box<ChaCha8Rng>>,
     in_flight: BinaryHeap<InFlight>,
     capacity: usize,
+    /// Slots the heap takes at the first packet: what a constant delay can hold at the
+    /// sender's period (`delay / period + 2`), else the whole capacity, so that the heap never
+    /// grows while the run goes on. It doubles (up to `capacity`) if ever full.
+    first_slots: usize,
     order: u64,
     packet_period_s: f64,
     stats: LinkStats,
 }
 
 impl Link {
-    /// Bytes of one packet slot of the in-flight buffer (allocated `capacity` times when built).
+    /// Bytes of one packet slot of the in-flight buffer (allocated up to `capacity` times, as
+    /// many as the link has held at once).
     pub const SLOT_BYTES: usize = std::mem::size_of::<InFlight>();
 
     /// A link with the given delay and loss models, seed (for loss, reordering and duplication
@@ -128,17 +140,37 @@ impl Link {
         sender_period_s: f64,
         capacity: usize,
     ) -> Self {
-        Self {
+        let mut link = Self {
             delay,
             loss,
             reorder: None,
             duplicate: None,
-            rng: ChaCha8Rng::seed_from_u64(seed),
-            in_flight: BinaryHeap::with_capacity(capacity.max(1)),
+            seed,
+            rng: None,
+            in_flight: BinaryHeap::new(),
             capacity: capacity.max(1),
+            first_slots: capacity.max(1),
             order: 0,
             packet_period_s: sender_period_s,
             stats: LinkStats::default(),
+        };
+        if let DelayModel::Constant { delay_s } = link.delay {
+            let slots = (delay_s / sender_period_s).ceil() + 2.0;
+            if slots.is_finite() && slots < link.capacity as f64 {
+                link.first_slots = slots as usize;
+            }
+        }
+        if !matches!(link.loss, LossModel::None) {
+            link.draws();
+        }
+        link
+    }
+
+    /// This link draws random numbers: its generator, from the seed (the same stream whenever
+    /// it is made: nothing is drawn before).
+    fn draws(&mut self) {
+        if self.rng.is_none() {
+            self.rng = Some(Box::new(ChaCha8Rng::seed_from_u64(self.seed)));
         }
     }
 
@@ -157,12 +189,16 @@ impl Link {
     /// Add reordering (extra delay on some packets).
     pub fn with_reorder(mut self, reorder: Reorder) -> Self {
         self.reorder = Some(reorder);
+        self.first_slots = self.capacity;
+        self.draws();
         self
     }
 
     /// Add duplication.
     pub fn with_duplicate(mut self, duplicate: Duplicate) -> Self {
         self.duplicate = Some(duplicate);
+        self.first_slots = self.capacity;
+        self.draws();
         self
     }
 
@@ -236,23 +272,29 @@ impl Link {
         self.stats.packets_sent += 1;
         self.stats.energy_sent_j += energy_j;
         let delay_s = self.delay.delay_at(t_send_s);
-        if self.loss.drop(&mut self.rng) {
+        let Some(rng) = self.rng.as_deref_mut() else {
+            // Nothing that draws: no loss, reordering or duplication.
+            self.push(t_send_s + delay_s, energy_j, false, packet);
+            return;
+        };
+        if self.loss.drop(rng) {
             self.stats.packets_lost += 1;
             self.stats.energy_lost_j += energy_j;
             return;
         }
         let mut due_s = t_send_s + delay_s;
         if let Some(r) = self.reorder {
-            if self.rng.random::<f64>() < r.probability {
-                due_s += r.max_extra_s * self.rng.random::<f64>();
+            if rng.random::<f64>() < r.probability {
+                due_s += r.max_extra_s * rng.random::<f64>();
             }
         }
         if !self.push(due_s, energy_j, false, packet) {
             return;
         }
         if let Some(d) = self.duplicate {
-            if self.rng.random::<f64>() < d.probability {
-                let copy_due = due_s + d.max_extra_s * self.rng.random::<f64>();
+            let rng = self.rng.as_deref_mut().expect("drawn from above");
+            if rng.random::<f64>() < d.probability {
+                let copy_due = due_s + d.max_extra_s * rng.random::<f64>();
                 if self.push(copy_due, 0.0, true, packet) {
                     self.stats.packets_duplicated += 1;
                 }
@@ -271,6 +313,13 @@ impl Link {
         }
         self.order += 1;
         self.stats.packets_in_flight += 1;
+        if self.in_flight.len() == self.in_flight.capacity() {
+            // The first packet, or more in flight than a constant delay holds: the first slots,
+            // or double, never beyond the capacity.
+            let len = self.in_flight.len();
+            let more = if len == 0 { self.first_slots } else { len };
+            self.in_flight.reserve_exact(more.min(self.capacity - len));
+        }
         self.in_flight.push(InFlight {
             due_s,
             order: self.order,
