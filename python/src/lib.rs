@@ -50,6 +50,7 @@ fn simulate<'py>(
         let mut observer = SeriesObserver::new(scenario.steps(duration) as usize + 1);
         let options = coop_engine::SimOptions {
             duration_s: duration,
+            ..Default::default()
         };
         let result = coop_engine::run(&scenario, &options, &mut [&mut observer]);
         (result, observer)

@@ -26,11 +26,14 @@ pub use error::RobotError;
 struct OnPanda(PandaFci);
 
 impl Finish<7, PlacedPanda> for OnPanda {
-    fn finish<La: CooperativeLaw<7, 7, 2, PlacedPanda> + 'static>(
+    fn finish<La: CooperativeLaw<7, 7, 2, PlacedPanda> + Send + 'static>(
         self,
         model: PlacedPanda,
         law: La,
-    ) -> Box<dyn Agent> {
+    ) -> Box<dyn Agent>
+    where
+        La::Prepared: Send,
+    {
         Box::new(RobotAgent::new(model, law, self.0).robot_adds(|m, q| m.potential_gradient(q)))
     }
 }
@@ -39,11 +42,14 @@ impl Finish<7, PlacedPanda> for OnPanda {
 struct OnElisa3(Elisa3Backend);
 
 impl Finish<2, PointMass<2>> for OnElisa3 {
-    fn finish<La: CooperativeLaw<2, 2, 2, PointMass<2>> + 'static>(
+    fn finish<La: CooperativeLaw<2, 2, 2, PointMass<2>> + Send + 'static>(
         self,
         model: PointMass<2>,
         law: La,
-    ) -> Box<dyn Agent> {
+    ) -> Box<dyn Agent>
+    where
+        La::Prepared: Send,
+    {
         Box::new(RobotAgent::new(model, law, self.0))
     }
 }

@@ -99,8 +99,10 @@ pub struct TorqueBound {
     pub source: &'static str,
 }
 
-/// An agent as the loop sees it: a control law on a robot (simulated or real).
-pub trait Agent {
+/// An agent as the loop sees it: a control law on a robot (simulated or real). `Send`: the
+/// simulator steps its agents on several threads ([`crate::simulate`]), each agent on one
+/// thread at a time.
+pub trait Agent: Send {
     fn kind(&self) -> &'static str;
     fn method(&self) -> &'static str;
     fn dims(&self) -> (usize, usize);
@@ -154,8 +156,9 @@ pub type SimAgent<const N: usize, const M: usize, Mo, La> =
 
 impl<const N: usize, const M: usize, Mo, La> SimAgent<N, M, Mo, La>
 where
-    Mo: MechanicalModel<N, M, 2> + Clone,
-    La: CooperativeLaw<N, M, 2, Mo>,
+    Mo: MechanicalModel<N, M, 2> + Clone + Send,
+    La: CooperativeLaw<N, M, 2, Mo> + Send,
+    La::Prepared: Send,
 {
     /// The law on a simulated plant starting at `(q0, q_dot0)`, commanded every `period_s`
     /// and integrated with `substeps` RK4 steps per period.
@@ -224,9 +227,10 @@ where
 
 impl<const N: usize, const M: usize, Mo, La, B> Agent for RobotAgent<N, M, Mo, La, B>
 where
-    Mo: MechanicalModel<N, M, 2>,
-    La: CooperativeLaw<N, M, 2, Mo>,
-    B: RobotBackend<N, M>,
+    Mo: MechanicalModel<N, M, 2> + Send,
+    La: CooperativeLaw<N, M, 2, Mo> + Send,
+    La::Prepared: Send,
+    B: RobotBackend<N, M> + Send,
 {
     fn kind(&self) -> &'static str {
         self.model.kind()

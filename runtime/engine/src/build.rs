@@ -122,11 +122,13 @@ fn arm<const N: usize>(links: &[Link], base: [f64; 2], gravity: f64) -> PlanarAr
 
 /// What turns a model and its law into an agent: the simulated plant, or a robot.
 pub trait Finish<const N: usize, Mo: MechanicalModel<N, N, 2>> {
-    fn finish<La: CooperativeLaw<N, N, 2, Mo> + 'static>(
+    fn finish<La: CooperativeLaw<N, N, 2, Mo> + Send + 'static>(
         self,
         model: Mo,
         law: La,
-    ) -> Box<dyn Agent>;
+    ) -> Box<dyn Agent>
+    where
+        La::Prepared: Send;
 }
 
 /// The simulated plant of the model, from the agent's initial state, with optional limits.
@@ -149,14 +151,17 @@ impl<'a, const N: usize> Simulated<'a, N> {
     }
 }
 
-impl<const N: usize, Mo: MechanicalModel<N, N, 2> + Clone + 'static> Finish<N, Mo>
+impl<const N: usize, Mo: MechanicalModel<N, N, 2> + Clone + Send + 'static> Finish<N, Mo>
     for Simulated<'_, N>
 {
-    fn finish<La: CooperativeLaw<N, N, 2, Mo> + 'static>(
+    fn finish<La: CooperativeLaw<N, N, 2, Mo> + Send + 'static>(
         self,
         model: Mo,
         law: La,
-    ) -> Box<dyn Agent> {
+    ) -> Box<dyn Agent>
+    where
+        La::Prepared: Send,
+    {
         let agent = SimAgent::<N, N, _, _>::simulated(
             model,
             law,

@@ -18,4 +18,4 @@ pub mod simulate;
 pub mod stats;
 pub mod summary;
 
-pub use simulate::{links, meta, run, SimError, SimOptions};
+pub use simulate::{links, meta, run, SimError, SimOptions, PARALLEL_MIN_AGENTS};

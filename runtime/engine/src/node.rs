@@ -216,8 +216,23 @@ impl Node {
         agent: Box<dyn Agent>,
         scenario: &Scenario,
     ) -> Result<Self, EdgeBuildError> {
-        let mut ends = Vec::new();
-        for (e, spec) in scenario.edges.iter().enumerate() {
+        let edges: Vec<usize> = (0..scenario.edges.len())
+            .filter(|&e| scenario.edges[e].a == index || scenario.edges[e].b == index)
+            .collect();
+        Self::on_edges(index, agent, scenario, &edges)
+    }
+
+    /// [`Node::new`] given the edges agent `index` is on, in increasing order (a simulator of
+    /// many agents finds every agent's edges in one pass over the edges, not one per agent).
+    pub fn on_edges(
+        index: usize,
+        agent: Box<dyn Agent>,
+        scenario: &Scenario,
+        edges: &[usize],
+    ) -> Result<Self, EdgeBuildError> {
+        let mut ends = Vec::with_capacity(edges.len());
+        for &e in edges {
+            let spec = &scenario.edges[e];
             if spec.a == index {
                 ends.push(End::new(e, 0, scenario)?);
             } else if spec.b == index {

@@ -110,6 +110,7 @@ fn rate_ratios_1_2_3_10_with_and_without_delay_and_loss() {
                     &sc,
                     &SimOptions {
                         duration_s: Some(duration),
+                        ..Default::default()
                     },
                     &mut [],
                 );

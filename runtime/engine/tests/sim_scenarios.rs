@@ -54,6 +54,7 @@ fn the_same_file_gives_bit_identical_runs() {
     let s = scenario::load(&path("paper-s2-rpbc-two-arms")).unwrap();
     let opts = SimOptions {
         duration_s: Some(2.0),
+        ..Default::default()
     };
     let (mut h1, mut h2) = (BitHash::default(), BitHash::default());
     let mut a = sim::run(&s, &opts, &mut [&mut h1]).unwrap();

@@ -14,7 +14,12 @@ use crate::report::{RunOutcome, Status};
 /// Runs one prepared run to its outcome.
 pub fn run_one(run: &PreparedRun) -> RunOutcome {
     let result = catch_unwind(AssertUnwindSafe(|| {
-        coop_engine::run(&run.scenario, &SimOptions::default(), &mut [])
+        // One thread per run: the sweep runs its runs on every core already.
+        let options = SimOptions {
+            threads: Some(1),
+            ..SimOptions::default()
+        };
+        coop_engine::run(&run.scenario, &options, &mut [])
     }));
     match result {
         Ok(Ok(summary)) => RunOutcome::finished(summary),

@@ -77,6 +77,7 @@ fn a_sweep_run_is_coop_sim_of_the_same_file_to_the_bit() {
             &file,
             &SimOptions {
                 duration_s: Some(1.5),
+                ..Default::default()
             },
             &mut [],
         )

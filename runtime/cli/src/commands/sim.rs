@@ -42,6 +42,10 @@ pub struct SimArgs {
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Threads stepping the agents (default: every core); runs of fewer than 256 agents use one.
+    /// The results are the same to the bit for any number.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<std::num::NonZeroUsize>,
 }
 
 pub fn run(args: &SimArgs) -> Result<(), Failure> {
@@ -99,6 +103,7 @@ pub fn run(args: &SimArgs) -> Result<(), Failure> {
     }
     let options = SimOptions {
         duration_s: args.duration,
+        threads: args.threads.map(std::num::NonZeroUsize::get),
     };
     if !args.quiet {
         // The run's size, up front (the loader bounded it).
