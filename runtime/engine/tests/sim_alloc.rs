@@ -59,9 +59,10 @@ fn a_large_serial_run_allocates_nothing_per_step() {
     assert_eq!(short, long, "{short} allocations in 0.1 s, {long} in 0.2 s");
 }
 
-/// On several threads the calling thread hands each step to the pool: rayon's injector queue
-/// takes a new block of 63 jobs every 63 steps (crossbeam-deque), freed as soon as it is
-/// emptied. Nothing else is allocated per step on this thread.
+/// On several threads without observers the whole loop runs on the pool and this thread waits
+/// (a run with observers hands each step to the pool, and rayon's injector queue takes a block
+/// of 63 jobs every 63 steps, freed once emptied: the bound below). The counter is armed on this
+/// thread only, so the pool's own threads are not counted here.
 #[test]
 fn a_parallel_run_allocates_at_most_the_pool_queue_blocks_per_step() {
     let s = ring(PARALLEL_MIN_AGENTS, Some(0.01));
