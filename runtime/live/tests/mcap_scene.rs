@@ -28,6 +28,7 @@ fn recording_carries_the_well_known_scene_messages() {
     };
     let options = coop_engine::SimOptions {
         duration_s: Some(1.0),
+        ..Default::default()
     };
     {
         let mut observers: Vec<&mut dyn RunObserver> = vec![&mut rec];
@@ -112,6 +113,7 @@ fn live_server_serves_a_free_port_beside_a_free_running_run() {
     let mut obs = server.observer();
     let options = coop_engine::SimOptions {
         duration_s: Some(2.0),
+        ..Default::default()
     };
     let t0 = std::time::Instant::now();
     {
