@@ -27,6 +27,29 @@ fn live_addr(line: &str) -> SocketAddr {
         .unwrap_or_else(|e| panic!("{addr:?} in {line:?}: {e}"))
 }
 
+/// `coop sim SC --duration D --pace realtime --live 0`, its stderr, and its "live view on" line.
+fn live_sim(sc: &std::path::Path, duration: &str) -> (std::process::Child, StderrLines, String) {
+    let mut child = Command::new(coop())
+        .args([
+            "sim",
+            "-q",
+            "--duration",
+            duration,
+            "--pace",
+            "realtime",
+            "--live",
+            "0",
+        ])
+        .arg(sc)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = StderrLines::of(&mut child);
+    let line = err.wait_line("live view on", Duration::from_secs(30));
+    (child, err, line)
+}
+
 /// The topics a two-agent, one-edge scenario has.
 fn two_arm_topics(timing: bool) -> Vec<String> {
     let mut t: Vec<String> = [
@@ -91,24 +114,7 @@ fn check(seen: &foxglove_ws::Seen, timing: bool) {
 #[test]
 fn sim_live_view_serves_every_channel() {
     let sc = scenario("paper-s2-rpbc-two-arms.toml");
-    let mut child = Command::new(coop())
-        .args([
-            "sim",
-            "-q",
-            "--duration",
-            "3",
-            "--pace",
-            "realtime",
-            "--live",
-            "0",
-        ])
-        .arg(&sc)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut err = StderrLines::of(&mut child);
-    let line = err.wait_line("live view on", Duration::from_secs(30));
+    let (mut child, err, line) = live_sim(&sc, "3");
     let addr = live_addr(&line);
     assert!(
         addr.ip().is_loopback(),
@@ -148,24 +154,8 @@ fn a_client_that_never_reads_does_not_hold_the_run_back() {
     // never reads: its socket buffers and the server's per-client backlog fill and drop, the
     // run's own queue never waits, and the run ends (a generous bound, not a timing assertion).
     let sc = scenario("paper-s2-rpbc-two-arms.toml");
-    let mut child = Command::new(coop())
-        .args([
-            "sim",
-            "-q",
-            "--duration",
-            "4",
-            "--pace",
-            "realtime",
-            "--live",
-            "0",
-        ])
-        .arg(&sc)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut err = StderrLines::of(&mut child);
-    let addr = live_addr(&err.wait_line("live view on", Duration::from_secs(30)));
+    let (mut child, mut err, line) = live_sim(&sc, "4");
+    let addr = live_addr(&line);
     let _stalled = foxglove_ws::subscribe_and_stall(addr, Duration::from_secs(10));
     let end = std::time::Instant::now() + Duration::from_secs(60);
     let status = loop {

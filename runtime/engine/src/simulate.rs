@@ -246,6 +246,15 @@ pub fn links(scenario: &Scenario) -> Result<Vec<[Link; 2]>, SimError> {
     Ok(links)
 }
 
+/// The counters of agent `agent`'s end of edge `e` (None: it has no end there).
+fn end_counters(nodes: &[Node], agent: usize, e: usize) -> Option<coop_network::EndCounters> {
+    nodes[agent]
+        .ends
+        .iter()
+        .find(|end| end.edge == e)
+        .map(|end| end.counters())
+}
+
 /// Every directed link's [`LinkSample`] at step time `t`, to the observers. Link `2 e + d` of
 /// edge e is the inbound link of the end at `edge_ports[e][1 - d]`.
 fn link_samples(
@@ -256,13 +265,7 @@ fn link_samples(
     t: f64,
     observers: &mut [&mut dyn RunObserver],
 ) {
-    let end = |agent: usize, e: usize| {
-        nodes[agent]
-            .ends
-            .iter()
-            .find(|end| end.edge == e)
-            .map(|end| end.counters())
-    };
+    let end = |agent: usize, e: usize| end_counters(nodes, agent, e);
     for (e, spec) in scenario.edges.iter().enumerate() {
         let ends = [spec.a, spec.b];
         for d in 0..2 {
@@ -518,13 +521,7 @@ pub fn run(
     for o in observers.iter_mut() {
         o.finish().map_err(SimError::Observer)?;
     }
-    let end = |agent: usize, e: usize| {
-        nodes[agent]
-            .ends
-            .iter()
-            .find(|end| end.edge == e)
-            .map(|end| end.counters())
-    };
+    let end = |agent: usize, e: usize| end_counters(&nodes, agent, e);
     // links[e][d] carries packets towards slot 1 - d: it is that end's inbound link.
     let link_ledger = summary::link_ledger(
         scenario,
