@@ -166,6 +166,14 @@ impl Link {
         link
     }
 
+    /// Takes the in-flight heap's whole capacity now, so that sending never allocates, however
+    /// many packets arrive at once: for a real-time process (the network emulator), where the
+    /// growth that suits a simulation of many links would be an allocation in its loop.
+    pub fn preallocate(&mut self) {
+        let more = self.capacity.saturating_sub(self.in_flight.len());
+        self.in_flight.reserve_exact(more);
+    }
+
     /// This link draws random numbers: its generator, from the seed (the same stream whenever
     /// it is made: nothing is drawn before).
     fn draws(&mut self) {

@@ -136,3 +136,34 @@ fn per_step_path_does_not_allocate() {
     run(0, 1000);
     assert_eq!(allocations_during(|| run(1000, 4000)), 0);
 }
+
+#[test]
+fn a_preallocated_link_takes_a_burst_without_allocating() {
+    // Across hosts packets arrive bunched after a stall of the network: a constant-delay link
+    // then holds more than its delay's worth, up to its capacity.
+    let config = LinkConfig {
+        delay: DelayConfig::Constant { delay_s: 0.002 },
+        loss: LossConfig::None,
+        reorder: None,
+        duplicate: None,
+        seed: 1,
+        capacity: Some(64),
+    };
+    let mut link = config.build(TS, Path::new(".")).unwrap();
+    link.preallocate();
+    let p = coop_network::WavePacket::new(
+        coop_network::PayloadKind::Wave,
+        0,
+        0,
+        0,
+        0.0,
+        &[0.1, -0.1],
+        0.0,
+    );
+    let n = allocations_during(|| {
+        for _ in 0..64 {
+            link.send(&p, 0.0);
+        }
+    });
+    assert_eq!(n, 0, "a burst of 64 packets allocated");
+}

@@ -164,11 +164,13 @@ impl DirectedLink {
     }
 
     fn with_source(
-        link: Link,
+        mut link: Link,
         tx: Box<dyn PacketReceiver<WireWave>>,
         rx: Sender<WireWave>,
         remote_sender: bool,
     ) -> Self {
+        // The release loop allocates nothing, also when packets from another host bunch up.
+        link.preallocate();
         Self {
             link,
             tx,
