@@ -218,12 +218,7 @@ impl Aggregate {
         let t = k as f64 * ts;
         self.stats.begin_step();
         for (e, spec) in self.sc.edges.iter().enumerate() {
-            let tick = |s: &AgentOut| {
-                *s.end[..s.ends as usize]
-                    .iter()
-                    .find(|x| x.edge as usize == e)
-                    .expect("agent is on its edge")
-            };
+            let tick = |s: &AgentOut| *s.end_of(e).expect("agent is on its edge");
             let end = |s: &AgentOut, x: &EndOut| EndSample {
                 z: V2::from(s.z_edge),
                 energy_in_j: x.energy_in_j,
@@ -327,18 +322,15 @@ impl Aggregate {
             let r = &mut self.reports[i];
             r.samples += 1;
             r.last_sample_s = Some(t);
-            if r.silent_since_s.is_none() && s.end[..s.ends as usize].iter().any(|x| x.silent != 0)
-            {
+            if r.silent_since_s.is_none() && s.ends().iter().any(|x| x.silent != 0) {
                 r.silent_since_s = Some(t);
             }
-            r.ends = s.end[..s.ends as usize]
+            r.ends = s
+                .ends()
                 .iter()
                 .map(|x| EndReport::new(x.edge, x.slot, &x.counters()))
                 .collect();
-            r.ends_silent_at_end = s.end[..s.ends as usize]
-                .iter()
-                .filter(|x| x.silent != 0)
-                .count() as u32;
+            r.ends_silent_at_end = s.ends().iter().filter(|x| x.silent != 0).count() as u32;
             r.stalls = s.timing.stalls;
             r.cycles = s.timing.cycles;
             r.deadline_misses = s.timing.deadline_misses;
@@ -363,12 +355,9 @@ impl Aggregate {
             return;
         };
         let counters = |agent: usize, e: usize| {
-            samples[agent].as_ref().and_then(|s| {
-                s.end[..s.ends as usize]
-                    .iter()
-                    .find(|x| x.edge as usize == e)
-                    .map(EndOut::counters)
-            })
+            samples[agent]
+                .as_ref()
+                .and_then(|s| s.end_of(e).map(EndOut::counters))
         };
         for (e, spec) in self.sc.edges.iter().enumerate() {
             let ends = [spec.a, spec.b];
@@ -410,14 +399,9 @@ impl Aggregate {
                 ),
             ));
         }
-        for x in &s.end[..s.ends as usize] {
+        for x in s.ends() {
             let was = before
-                .and_then(|b| {
-                    b.end[..b.ends as usize]
-                        .iter()
-                        .find(|y| y.edge == x.edge)
-                        .copied()
-                })
+                .and_then(|b| b.end_of(x.edge as usize).copied())
                 .map_or(0, |y| y.silent);
             if was != x.silent {
                 let e = &self.sc.edges[x.edge as usize];
@@ -475,13 +459,7 @@ impl Aggregate {
                 z: last[i].z,
                 q: &last[i].q[..built[i].dims().0],
             },
-            |agent, e| {
-                let s = &last[agent];
-                s.end[..s.ends as usize]
-                    .iter()
-                    .find(|x| x.edge as usize == e)
-                    .map(EndOut::counters)
-            },
+            |agent, e| last[agent].end_of(e).map(EndOut::counters),
             Vec::<LinkSummary>::new(),
             0.0,
         )

@@ -506,6 +506,16 @@ pub fn agent_process(name: &str) -> String {
 }
 
 impl AgentOut {
+    /// Its edge ends in use.
+    pub fn ends(&self) -> &[EndOut] {
+        &self.end[..(self.ends as usize).min(MAX_ENDS)]
+    }
+
+    /// Its end of edge `e`, if it has one.
+    pub fn end_of(&self, e: usize) -> Option<&EndOut> {
+        self.ends().iter().find(|x| x.edge as usize == e)
+    }
+
     /// Whether its lengths fit its arrays: a sample from another host is read only then.
     pub fn is_well_formed(&self) -> bool {
         self.n as usize <= MAX_N
