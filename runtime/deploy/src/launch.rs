@@ -415,9 +415,7 @@ pub fn run(
 
     // The run's private folder (mode 0700, a random name: no other user can read, replace or
     // pre-create what the processes exchange here), removed when the run ends.
-    let private = tempfile::Builder::new()
-        .prefix(&format!("coop-{run}-"))
-        .tempdir()
+    let private = crate::private_folder::private_folder(&format!("coop-{run}-"))
         .map_err(LaunchError::PrivateFolder)?;
     let tmp = private.path().to_path_buf();
     let report_path = tmp.join("recorder.json");

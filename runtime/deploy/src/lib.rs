@@ -25,6 +25,7 @@ pub mod hosts;
 pub mod join;
 pub mod launch;
 pub mod netem;
+pub mod private_folder;
 pub mod record;
 pub mod release;
 pub mod rendezvous;

@@ -19,9 +19,7 @@ pub fn run_every_host_here(
 ) -> Result<coop_deploy::launch::RunSummary, Failure> {
     signals::install_launcher();
     let exe = std::env::current_exe().context("finding the coop binary")?;
-    let private = tempfile::Builder::new()
-        .prefix("coop-hosts-")
-        .tempdir()
+    let private = coop_deploy::private_folder::private_folder("coop-hosts-")
         .context("creating a private folder for the hosts' results")?;
     let mut children: Vec<(String, Child)> = Vec::new();
     let mut summaries = Vec::new();
