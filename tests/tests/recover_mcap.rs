@@ -47,13 +47,6 @@ fn read_py(path: &Path) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
-fn dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("coop-test-recover-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 /// `coop recover IN -o OUT`; returns the number of messages its report gives, and the report.
 fn recover(input: &Path, output: &Path) -> (u64, String) {
     let out = Command::new(coop())
@@ -114,7 +107,7 @@ fn check_recovered(cut: &Path, full: &serde_json::Value, what: &str) -> u64 {
 
 #[test]
 fn recordings_cut_anywhere_are_recovered_for_the_standard_reader() {
-    let d = dir("cut");
+    let d = Scratch::new("cut");
     let full_path = d.join("full.mcap");
     let st = Command::new(coop())
         .args(["sim", "-q", "--duration", "2"])
@@ -158,7 +151,6 @@ fn recordings_cut_anywhere_are_recovered_for_the_standard_reader() {
         last = n;
     }
     assert!(last > 0 && last <= total);
-    let _ = std::fs::remove_dir_all(&d);
 }
 
 /// Starts a lock-step run recording into `d/r.mcap` and waits until its partial recording
@@ -283,7 +275,7 @@ fn check_killed_run(d: &Path, what: &str) {
 
 #[test]
 fn a_run_whose_recorder_is_killed_is_recovered() {
-    let d = dir("kill-recorder");
+    let d = Scratch::new("kill-recorder");
     let run = start_recording_run(&d);
     let recorder = run.child_pid(&["record"]);
     kill(recorder, "KILL");
@@ -293,18 +285,18 @@ fn a_run_whose_recorder_is_killed_is_recovered() {
         "a run that lost its recorder must fail: {err}"
     );
     check_killed_run(&d, "recorder killed");
-    let _ = std::fs::remove_dir_all(&d);
 }
 
 #[test]
 fn a_run_whose_launcher_is_killed_is_recovered() {
-    let d = dir("kill-launcher");
+    let d = Scratch::new("kill-launcher");
     let mut run = start_recording_run(&d);
     let launcher = run.child.id();
     let kids = children(launcher);
     assert!(!kids.is_empty());
     kill(launcher, "KILL");
     let _ = run.child.wait();
+    remove_private_folder_of_killed_launcher(launcher);
     // The orphans get a bounded time to notice and finish the file; then they are killed too
     // (a killed process group, or a machine that lost power).
     let end = Instant::now() + Duration::from_secs(5);
@@ -319,12 +311,11 @@ fn a_run_whose_launcher_is_killed_is_recovered() {
         }
     }
     check_killed_run(&d, "launcher killed");
-    let _ = std::fs::remove_dir_all(&d);
 }
 
 #[test]
 fn a_run_whose_agent_is_killed_leaves_a_readable_recording() {
-    let d = dir("kill-agent");
+    let d = Scratch::new("kill-agent");
     let run = start_recording_run(&d);
     let agent = run.child_pid(&["agent"]);
     kill(agent, "KILL");
@@ -334,12 +325,11 @@ fn a_run_whose_agent_is_killed_leaves_a_readable_recording() {
         "a run that lost an agent must fail: {err}"
     );
     check_killed_run(&d, "agent killed");
-    let _ = std::fs::remove_dir_all(&d);
 }
 
 #[test]
 fn a_run_whose_network_emulator_is_killed_leaves_a_readable_recording() {
-    let d = dir("kill-netem");
+    let d = Scratch::new("kill-netem");
     let run = start_recording_run(&d);
     let netem = run.child_pid(&["netem"]);
     kill(netem, "KILL");
@@ -349,5 +339,4 @@ fn a_run_whose_network_emulator_is_killed_leaves_a_readable_recording() {
         "a run that lost its emulator must fail: {err}"
     );
     check_killed_run(&d, "netem killed");
-    let _ = std::fs::remove_dir_all(&d);
 }

@@ -9,43 +9,16 @@ use coop_record::RecordedRun;
 use std::time::Duration;
 use support::*;
 
-fn dir(tag: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("coop-test-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn start(tag: &str) -> (Launch, std::path::PathBuf, std::path::PathBuf) {
+/// A 1.5 s real-time run of `sc` (default the two-arm r-PBC scenario), at its fault point.
+fn start(tag: &str) -> (Launch, std::path::PathBuf, std::path::PathBuf, Scratch) {
     start_with(tag, &scenario("paper-s2-rpbc-two-arms.toml"))
 }
 
-fn start_with(tag: &str, sc: &std::path::Path) -> (Launch, std::path::PathBuf, std::path::PathBuf) {
-    let d = dir(tag);
-    let (summary, mcap) = (d.join("s.json"), d.join("r.mcap"));
-    let mut run = Launch::start(&[
-        sc.to_str().unwrap(),
-        "-q",
-        "--duration",
-        "1.5",
-        "--summary",
-        summary.to_str().unwrap(),
-        "--record",
-        mcap.to_str().unwrap(),
-    ]);
-    let line = run.wait_line("loops start at", Duration::from_secs(20));
-    let start: u64 = line
-        .split("loops start at ")
-        .nth(1)
-        .and_then(|r| r.split(' ').next())
-        .and_then(|n| n.parse().ok())
-        .unwrap_or_else(|| panic!("no start time in {line:?}"));
-    // Faults are injected mid-run: 0.5 s after the loops' shared start time on CLOCK_MONOTONIC
-    // (a point in time, not a guess at how long something takes).
-    let at = start + 500_000_000;
-    while coop_rt::MonotonicClock::read() < at {
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    (run, summary, mcap)
+fn start_with(
+    tag: &str,
+    sc: &std::path::Path,
+) -> (Launch, std::path::PathBuf, std::path::PathBuf, Scratch) {
+    start_to_fault_point(tag, sc, "1.5")
 }
 
 fn agent<'a>(s: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
@@ -59,7 +32,7 @@ fn agent<'a>(s: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
 
 #[test]
 fn sigkill_of_an_agent_silences_its_links() {
-    let (run, summary, mcap) = start("kill-agent");
+    let (run, summary, mcap, _scratch) = start("kill-agent");
     let pid = run.child_pid(&["agent", "1"]);
     kill(pid, "KILL");
     let (status, err) = run.finish(Duration::from_secs(20));
@@ -86,7 +59,7 @@ fn sigkill_of_an_agent_silences_its_links() {
 /// hears it again, and the run succeeds.
 #[test]
 fn a_killed_agent_with_restart_on_failure_rejoins() {
-    let d = dir("restart-agent");
+    let d = Scratch::new("restart-agent");
     let text = std::fs::read_to_string(scenario("paper-s2-rpbc-two-arms.toml")).unwrap();
     let text = text.replacen(
         "name = \"arm_b\"\n",
@@ -96,7 +69,7 @@ fn a_killed_agent_with_restart_on_failure_rejoins() {
     assert!(text.contains("on-failure"));
     let sc = d.join("restart.toml");
     std::fs::write(&sc, text).unwrap();
-    let (run, summary, mcap) = start_with("restart-agent", &sc);
+    let (run, summary, mcap, _scratch) = start_with("restart-agent", &sc);
     let pid = run.child_pid(&["agent", "1"]);
     kill(pid, "KILL");
     let (status, err) = run.finish(Duration::from_secs(30));
@@ -119,15 +92,23 @@ fn a_killed_agent_with_restart_on_failure_rejoins() {
         "restarted arm_b heard {} packets: {b}",
         heard(b)
     );
-    // ... and arm_a hears arm_b for all but the gap (1.5 s at 1 kHz).
-    assert!(heard(a) >= 1200, "arm_a heard {} packets: {a}", heard(a));
+    // ... and arm_a hears what both arm_b processes sent: all of the new one's (but the one or
+    // two still in flight at the end) and the first one's before the kill. Not a count of
+    // periods: on a loaded machine either process may skip periods, each counted as skipped.
+    let sent = |x: &serde_json::Value| x["ends"][0]["sent"].as_u64().unwrap();
+    assert!(
+        heard(a) + 2 > sent(b) + 100,
+        "arm_a heard {} packets, the restarted arm_b sent {}: {a}",
+        heard(a),
+        sent(b)
+    );
     assert!(s["energy"]["channel_min_j"].as_f64().unwrap() >= -1e-9);
     assert!(RecordedRun::open(&mcap).unwrap().complete);
 }
 
 #[test]
 fn sigkill_of_the_emulator_leaves_agents_passive() {
-    let (run, summary, mcap) = start("kill-netem");
+    let (run, summary, mcap, _scratch) = start("kill-netem");
     let pid = run.child_pid(&["netem"]);
     kill(pid, "KILL");
     let (status, err) = run.finish(Duration::from_secs(20));
@@ -147,7 +128,7 @@ fn sigkill_of_the_emulator_leaves_agents_passive() {
 
 #[test]
 fn ctrl_c_of_the_launcher_closes_the_recording() {
-    let (run, _summary, mcap) = start("ctrl-c");
+    let (run, _summary, mcap, _scratch) = start("ctrl-c");
     kill(run.child.id(), "INT");
     let (status, err) = run.finish(Duration::from_secs(20));
     assert!(!status.success());

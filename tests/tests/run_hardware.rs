@@ -55,8 +55,7 @@ impl Drop for Emulator {
 
 #[test]
 fn e2_runs_on_the_fci_and_radio_emulators() {
-    let dir = std::env::temp_dir().join(format!("coop-test-hw-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = Scratch::new("hw");
     let socket = dir.join("elisa3.sock");
 
     // The rigid-body plant, the agent's own model: with the joints' drives (`coop emulate
@@ -129,5 +128,4 @@ fn e2_runs_on_the_fci_and_radio_emulators() {
     assert!(ch >= -1e-9, "a channel created energy: {ch} J");
     drop(panda);
     drop(elisa);
-    let _ = std::fs::remove_dir_all(&dir);
 }

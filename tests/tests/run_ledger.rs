@@ -12,12 +12,6 @@ use std::process::Command;
 use std::time::Duration;
 use support::*;
 
-fn tempfile_dir(tag: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("coop-test-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 fn check_ledger(s: &serde_json::Value, what: &str) {
     let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap_or_else(|| panic!("{k}: {v}"));
     let u = |v: &serde_json::Value, k: &str| v[k].as_u64().unwrap_or_else(|| panic!("{k}: {v}"));
@@ -57,7 +51,7 @@ fn check_ledger(s: &serde_json::Value, what: &str) {
 
 #[test]
 fn lockstep_ledger_equals_sim_for_rate_ratios_1_2_3_10_with_and_without_delay_and_loss() {
-    let dir = tempfile_dir("ledger");
+    let dir = Scratch::new("ledger");
     let text = std::fs::read_to_string(scenario("paper-e2-leaderless.toml")).unwrap();
     let networks = [
         ("clean", ""),
@@ -115,7 +109,7 @@ fn lockstep_ledger_equals_sim_for_rate_ratios_1_2_3_10_with_and_without_delay_an
 /// ledger balances with packets between the processes at the end.
 #[test]
 fn realtime_run_over_long_delays_is_not_silent_and_balances() {
-    let dir = tempfile_dir("ledger-rt");
+    let dir = Scratch::new("ledger-rt");
     let summary = dir.join("s3.json");
     let run = Launch::start(&[
         scenario("paper-s3-delay-rpbc.toml").to_str().unwrap(),

@@ -40,7 +40,7 @@ fn lockstep_ida_run_equals_sim_to_the_bit() {
 }
 
 fn same_as_sim(sc: &std::path::Path, tag: &str) {
-    let dir = tempfile_dir(&format!("lockstep-{tag}"));
+    let dir = Scratch::new(&format!("lockstep-{tag}"));
     let (sim_json, sim_mcap) = (dir.join("sim.json"), dir.join("sim.mcap"));
     let (run_json, run_mcap) = (dir.join("run.json"), dir.join("run.mcap"));
     let st = Command::new(coop())
@@ -83,12 +83,6 @@ fn same_as_sim(sc: &std::path::Path, tag: &str) {
     for (x, y) in ra.edges.iter().zip(&rb.edges) {
         assert_eq!(x, y, "edge {}-{} track differs", x.a, x.b);
     }
-}
-
-pub fn tempfile_dir(tag: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("coop-test-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 /// Two rates on one edge: the Panda at 1 kHz, the Elisa-3 at 100 Hz (`period_s = 0.01`), the

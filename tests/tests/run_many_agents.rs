@@ -11,8 +11,7 @@ use support::*;
 
 #[test]
 fn lockstep_ring_of_24_processes_equals_sim() {
-    let dir = std::env::temp_dir().join(format!("coop-test-many-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = Scratch::new("many");
     let sc = dir.join("ring-24.toml");
     let st = Command::new(coop())
         .args([
@@ -61,5 +60,4 @@ fn lockstep_ring_of_24_processes_equals_sim() {
     let (a, b) = (json(&sim_json), json(&run_json));
     assert_eq!(b["run"]["agents"].as_array().unwrap().len(), 24);
     assert_eq!(strip(a), strip(b), "summaries differ");
-    std::fs::remove_dir_all(&dir).ok();
 }

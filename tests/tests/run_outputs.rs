@@ -19,13 +19,6 @@ fn is_root() -> bool {
     unsafe { libc::geteuid() == 0 }
 }
 
-fn dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("coop-test-outputs-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 /// A tmpfs of `size` mounted at `dir`, unmounted (and the directory removed) on drop.
 struct Tmpfs(PathBuf);
 
@@ -66,7 +59,7 @@ fn a_recording_onto_a_full_disk_fails_naming_it_and_the_summary_is_still_written
         eprintln!("SKIP: needs root to mount a small tmpfs");
         return;
     }
-    let d = dir("full");
+    let d = Scratch::new("full");
     let full = Tmpfs::mount(d.join("full"), "200k");
     let record = full.0.join("r.mcap");
     let summary = d.join("s.json");
@@ -101,12 +94,11 @@ fn a_recording_onto_a_full_disk_fails_naming_it_and_the_summary_is_still_written
         "the summary covers the run: {s}"
     );
     drop(full);
-    let _ = std::fs::remove_dir_all(&d);
 }
 
 #[test]
 fn an_unwritable_output_fails_before_anything_runs() {
-    let d = dir("unwritable");
+    let d = Scratch::new("unwritable");
     let summary = d.join("no/such/dir/s.json");
     let started = Instant::now();
     let out = Command::new(coop())
@@ -129,5 +121,4 @@ fn an_unwritable_output_fails_before_anything_runs() {
         "the 30 s run was started"
     );
     assert!(names(&d).is_empty(), "left behind: {:?}", names(&d));
-    let _ = std::fs::remove_dir_all(&d);
 }

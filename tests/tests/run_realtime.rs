@@ -14,8 +14,7 @@ use support::*;
 
 #[test]
 fn realtime_run_reaches_consensus() {
-    let dir = std::env::temp_dir().join(format!("coop-test-rt-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = Scratch::new("rt");
     let summary = dir.join("rt.json");
     let mcap = dir.join("rt.mcap");
     let sc = scenario("paper-s2-rpbc-two-arms.toml");

@@ -15,40 +15,9 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 use support::*;
 
-fn dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("coop-test-sig-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// A 2.5 s real-time run of the two-arm r-PBC scenario, with the fault point 0.5 s after the
-/// loops' shared start (a point in time on CLOCK_MONOTONIC).
-fn start(tag: &str) -> (Launch, PathBuf, PathBuf) {
-    let d = dir(tag);
-    let (summary, mcap) = (d.join("s.json"), d.join("r.mcap"));
-    let mut run = Launch::start(&[
-        scenario("paper-s2-rpbc-two-arms.toml").to_str().unwrap(),
-        "-q",
-        "--duration",
-        "2.5",
-        "--summary",
-        summary.to_str().unwrap(),
-        "--record",
-        mcap.to_str().unwrap(),
-    ]);
-    let line = run.wait_line("loops start at", Duration::from_secs(20));
-    let start: u64 = line
-        .split("loops start at ")
-        .nth(1)
-        .and_then(|r| r.split(' ').next())
-        .and_then(|n| n.parse().ok())
-        .unwrap_or_else(|| panic!("no start time in {line:?}"));
-    let at = start + 500_000_000;
-    while coop_rt::MonotonicClock::read() < at {
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    (run, summary, mcap)
+/// A 2.5 s real-time run of the two-arm r-PBC scenario, at its fault point.
+fn start(tag: &str) -> (Launch, PathBuf, PathBuf, Scratch) {
+    start_to_fault_point(tag, &scenario("paper-s2-rpbc-two-arms.toml"), "2.5")
 }
 
 /// The standard Python MCAP reader's verdict on `path`: (opened whole, messages per topic).
@@ -70,7 +39,7 @@ fn exit_signal_code(status: std::process::ExitStatus) -> Option<i32> {
 }
 
 fn stop_with(signal: &str, number: i32) {
-    let (run, summary, mcap) = start(&format!("stop-{signal}"));
+    let (run, summary, mcap, _scratch) = start(&format!("stop-{signal}"));
     kill(run.child.id(), signal);
     let (status, err) = run.finish(Duration::from_secs(20));
     assert_eq!(
@@ -115,10 +84,12 @@ fn sighup_of_the_launcher_stops_the_run_in_order() {
 
 #[test]
 fn sigkill_of_the_launcher_still_finishes_the_recording() {
-    let (run, _summary, mcap) = start("kill-launcher");
+    let (run, _summary, mcap, _scratch) = start("kill-launcher");
     let recorder = run.child_pid(&["record"]);
-    kill(run.child.id(), "KILL");
+    let launcher = run.child.id();
+    kill(launcher, "KILL");
     let _ = run.finish(Duration::from_secs(10));
+    remove_private_folder_of_killed_launcher(launcher);
     // The children got SIGTERM from the launcher's death: wait for the recorder to close.
     let gone = std::time::Instant::now() + Duration::from_secs(10);
     while Path::new(&format!("/proc/{recorder}")).exists() && std::time::Instant::now() < gone {
@@ -135,7 +106,7 @@ fn sigkill_of_the_launcher_still_finishes_the_recording() {
 /// Stops the child matching `words` (or the launcher) for `pause`, then continues it; the run
 /// must end on its own and succeed. Returns the summary.
 fn pause(tag: &str, words: Option<&[&str]>, pause: Duration) -> (serde_json::Value, PathBuf) {
-    let (run, summary, mcap) = start(tag);
+    let (run, summary, mcap, _scratch) = start(tag);
     let pid = match words {
         Some(w) => run.child_pid(w),
         None => run.child.id(),

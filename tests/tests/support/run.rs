@@ -42,6 +42,93 @@ pub fn coop() -> PathBuf {
     bin
 }
 
+/// A test's scratch folder, `<temp>/coop-test-<tag>-<random>`: removed when the test passes,
+/// kept when it fails (its path is printed) for the post-mortem. It derefs to its path.
+pub struct Scratch(Option<tempfile::TempDir>);
+
+impl Scratch {
+    pub fn new(tag: &str) -> Self {
+        let dir = tempfile::Builder::new()
+            .prefix(&format!("coop-test-{tag}-"))
+            .tempdir()
+            .expect("a scratch folder below the temporary folder");
+        Scratch(Some(dir))
+    }
+
+    pub fn path(&self) -> &Path {
+        self.0.as_ref().expect("held until drop").path()
+    }
+}
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        self.path()
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if let Some(dir) = self.0.take() {
+            if std::thread::panicking() {
+                eprintln!(
+                    "test failed: its files are kept in {}",
+                    dir.keep().display()
+                );
+            }
+        }
+    }
+}
+
+/// Removes the private folder of the run whose launcher (`pid`) was killed with SIGKILL and so
+/// could not remove it: `<temp>/coop-r<pid>-<hex>-<random>` (`RunId::fresh`, `launch.rs`).
+pub fn remove_private_folder_of_killed_launcher(pid: u32) {
+    let prefix = format!("coop-r{pid}-");
+    let Ok(entries) = std::fs::read_dir(std::env::temp_dir()) else {
+        return;
+    };
+    for e in entries.flatten() {
+        if e.file_name().to_string_lossy().starts_with(&prefix) {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
+}
+
+/// A real-time `coop run` of `scenario` for `duration_s` with its summary and recording in a
+/// scratch folder, returned at the fault point: 0.5 s after the loops' shared start (a point in
+/// time on CLOCK_MONOTONIC, not a guess at how long something takes).
+/// Returns the run, the summary's and the recording's paths, and the folder.
+pub fn start_to_fault_point(
+    tag: &str,
+    scenario: &Path,
+    duration_s: &str,
+) -> (Launch, PathBuf, PathBuf, Scratch) {
+    let d = Scratch::new(tag);
+    let (summary, mcap) = (d.join("s.json"), d.join("r.mcap"));
+    let mut run = Launch::start(&[
+        scenario.to_str().unwrap(),
+        "-q",
+        "--duration",
+        duration_s,
+        "--summary",
+        summary.to_str().unwrap(),
+        "--record",
+        mcap.to_str().unwrap(),
+    ]);
+    let line = run.wait_line("loops start at", Duration::from_secs(20));
+    let start: u64 = line
+        .split("loops start at ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no start time in {line:?}"));
+    let at = start + 500_000_000;
+    while coop_rt::MonotonicClock::read() < at {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    (run, summary, mcap, d)
+}
+
 pub fn scenario(name: &str) -> PathBuf {
     repo().join("scenarios").join(name)
 }
