@@ -2,6 +2,8 @@
 # Section 7's experiments E1-E3 through `coop run` on the robots' wire protocols: the Panda
 # agent drives `coop emulate panda` (FCI v5 over TCP/UDP, 1 kHz) and the Elisa-3 agent drives
 # `coop emulate elisa3` (the base station's 64-byte USB packets over a socket), both methods.
+# The Panda agent's model includes the reflected motor inertia of the emulator's default plant
+# (`drives = "panda"`).
 # Usage: [WATCHDOG_MS=50] scripts/hardware-e.sh [COOP_BINARY] [OUT_DIR]
 # (the Elisa-3 station's watchdog; this VM's occasional 40-60 ms stalls of every process trip
 # the default 50 ms at 100 Hz now and then, which stops the robot and fails that run)
@@ -23,7 +25,7 @@ for _ in $(seq 100); do
 done
 addr=$(sed -n 's/.*listening on \([0-9.:]*\),.*/\1/p' "$out/panda.log")
 for e in paper-e1-leader paper-e2-leaderless paper-e3-delay-loss; do
-  sed -e "0,/^name = \"panda\"$/s||name = \"panda\"\nbackend = { kind = \"panda-fci\", robot = \"$addr\", protocol = \"v5\" }|" \
+  sed -e "0,/^name = \"panda\"$/s||name = \"panda\"\nbackend = { kind = \"panda-fci\", robot = \"$addr\", protocol = \"v5\" }\ndrives = \"panda\"|" \
       -e "0,/^name = \"elisa3\"$/s||name = \"elisa3\"\nbackend = { kind = \"elisa3\", station = \"$sock\", address = 3533, origin = [-0.273, -0.3, 0.0], watchdog_ms = $watchdog }|" \
       "scenarios/$e.toml" > "$out/$e.toml"
   for m in r-pbc ida-pbc; do

@@ -4,8 +4,9 @@
 
 use std::path::PathBuf;
 
+use coop_agents::models::panda::reflected_inertia::FRANKA_REFLECTED_INERTIA;
 use coop_agents::models::panda::{
-    limits, FlangeHeightPotential, PandaModel, PandaModelError, PandaParameters,
+    limits, FlangeHeightPotential, PandaModel, PandaModelError, PandaParameters, RigidBodyInertia,
 };
 use coop_agents::{Matrix, MechanicalModel, Vector};
 use nalgebra::Rotation3;
@@ -231,7 +232,60 @@ fn acceleration(model: &PandaModel, q: &Vector<7>, v: &Vector<7>) -> Vector<7> {
 
 #[test]
 fn unforced_dynamics_conserve_energy_under_rk4() {
-    let model = urdf_model();
+    for model in [urdf_model(), with_drives(&urdf_model())] {
+        unforced_motion_conserves_energy(&model);
+    }
+}
+
+fn with_drives(model: &PandaModel) -> PandaModel {
+    model.with_reflected_inertia(FRANKA_REFLECTED_INERTIA)
+}
+
+#[test]
+fn reflected_inertia_adds_to_the_diagonal_of_m_only() {
+    for rigid in [urdf_model(), PandaModel::gaz_identified()] {
+        let drives = with_drives(&rigid);
+        assert_eq!(drives.reflected_inertia(), FRANKA_REFLECTED_INERTIA);
+        assert_eq!(rigid.reflected_inertia(), [0.0; 7]);
+        assert_eq!(drives.kind(), format!("{}-drives", rigid.kind()));
+        let b = Matrix::<7, 7>::from_diagonal(&Vector::<7>::from(FRANKA_REFLECTED_INERTIA));
+        for (q, v) in states(21, 20) {
+            let (d, r) = (drives.dynamics(&q, &v), rigid.dynamics(&q, &v));
+            assert!((d.mass - r.mass - b).amax() < 1e-14, "M + B");
+            assert_eq!(d.mass, drives.mass_matrix(&q));
+            // B is constant: dM/dt, C q_dot, g and dH/dq at fixed q_dot are the rigid arm's.
+            assert_eq!(d.mass_dot, r.mass_dot);
+            assert_eq!(d.coriolis, r.coriolis);
+            assert_eq!(d.gravity, r.gravity);
+            assert_eq!(d.hamiltonian_gradient, r.hamiltonian_gradient);
+            let kinetic = 0.5 * v.dot(&(b * v));
+            let gap = drives.energy(&q, &v) - rigid.energy(&q, &v) - kinetic;
+            assert!(
+                gap.abs() < 1e-12 * kinetic.max(1.0),
+                "H + 1/2 q_dot^T B q_dot: {gap:e}"
+            );
+            // And the kinetic gradient is still -1/2 q_dot^T dM/dq_k q_dot of the new M.
+            for k in 0..7 {
+                let h = 1e-6;
+                let dm = (drives.mass_matrix(&(q + unit(k) * h))
+                    - drives.mass_matrix(&(q - unit(k) * h)))
+                    / (2.0 * h);
+                let fd = -0.5 * v.dot(&(dm * v));
+                assert!((drives.kinetic_gradient(&q, &v)[k] - fd).abs() < 1e-8);
+            }
+        }
+    }
+    // A payload on the flange keeps the drives.
+    let payload = RigidBodyInertia {
+        mass: 0.5,
+        com: nalgebra::Vector3::new(0.0, 0.0, 0.05),
+        inertia_com: nalgebra::Matrix3::identity() * 1e-3,
+    };
+    let loaded = with_drives(&urdf_model()).with_flange_payload(&payload);
+    assert_eq!(loaded.reflected_inertia(), FRANKA_REFLECTED_INERTIA);
+}
+
+fn unforced_motion_conserves_energy(model: &PandaModel) {
     let (mut q, _) = states(9, 1)[0];
     let mut v = Vector::<7>::from_column_slice(&[0.5, -0.3, 0.4, 0.2, -0.6, 0.3, 0.8]);
     let e0 = model.energy(&q, &v);
@@ -240,13 +294,13 @@ fn unforced_dynamics_conserve_energy_under_rk4() {
     // 0.5 s of free motion under gravity.
     for _ in 0..2500 {
         let k1q = v;
-        let k1v = acceleration(&model, &q, &v);
+        let k1v = acceleration(model, &q, &v);
         let k2q = v + k1v * (dt / 2.0);
-        let k2v = acceleration(&model, &(q + k1q * (dt / 2.0)), &k2q);
+        let k2v = acceleration(model, &(q + k1q * (dt / 2.0)), &k2q);
         let k3q = v + k2v * (dt / 2.0);
-        let k3v = acceleration(&model, &(q + k2q * (dt / 2.0)), &k3q);
+        let k3v = acceleration(model, &(q + k2q * (dt / 2.0)), &k3q);
         let k4q = v + k3v * dt;
-        let k4v = acceleration(&model, &(q + k3q * dt), &k4q);
+        let k4v = acceleration(model, &(q + k3q * dt), &k4q);
         q += (k1q + k2q * 2.0 + k3q * 2.0 + k4q) * (dt / 6.0);
         v += (k1v + k2v * 2.0 + k3v * 2.0 + k4v) * (dt / 6.0);
         worst = worst.max((model.energy(&q, &v) - e0).abs());

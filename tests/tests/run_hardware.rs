@@ -58,18 +58,11 @@ fn e2_runs_on_the_fci_and_radio_emulators() {
     let dir = Scratch::new("hw");
     let socket = dir.join("elisa3.sock");
 
-    // The rigid-body plant, the agent's own model: with the joints' drives (`coop emulate
-    // panda`'s default, the real arm's motor inertia and friction) the E2 agent commands 177 N m
-    // on joint 2 at t = 0.15 s, beyond its 174 N m input bound, and stops (open, issue 13).
-    let mut panda = Emulator::start(&[
-        "panda",
-        "--port",
-        "0",
-        "--version",
-        "5",
-        "--drives",
-        "rigid",
-    ]);
+    // The emulator's default plant: the links plus each joint's drive (motor inertia and
+    // friction). The agent's model includes the drives' inertia (`drives = "panda"`, added by
+    // `with_emulated_robots`); with the rigid-body model alone the E2 agent asks for 174 N m on
+    // joint 2 at t = 0.16 s, beyond its input bound, and stops.
+    let mut panda = Emulator::start(&["panda", "--port", "0", "--version", "5"]);
     let line = panda.wait_line("listening on");
     let addr = line
         .split("listening on ")

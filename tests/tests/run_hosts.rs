@@ -658,21 +658,12 @@ fn three_hosts_run_e3_on_the_robot_emulators() {
         return;
     };
     let dir = shared_dir("e3");
-    // The rigid plant, the agent's own model (issue 13: on the drives plant the agent asks
-    // beyond its bound, see run_hardware.rs).
+    // The emulator's default plant, with the joints' drives; the agent's model has them too
+    // (`drives = "panda"`, see `with_emulated_robots`).
     let mut panda = hosts.spawn(
         0,
         &coop(),
-        &[
-            "emulate",
-            "panda",
-            "--port",
-            "1337",
-            "--version",
-            "5",
-            "--drives",
-            "rigid",
-        ],
+        &["emulate", "panda", "--port", "1337", "--version", "5"],
     );
     let mut panda_out = StderrLines::of(&mut panda);
     panda_out.wait_line("listening on", Duration::from_secs(20));

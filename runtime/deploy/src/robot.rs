@@ -64,9 +64,20 @@ pub fn agent(scenario: &Scenario, index: usize) -> Result<Box<dyn Agent>, RobotE
     })?;
     match (&spec.backend, &spec.model) {
         (BackendSpec::Sim, _) => Ok(build::agent(spec, scenario)),
-        (BackendSpec::PandaFci { robot, protocol }, ModelSpec::Panda { base, gaz }) => {
+        (
+            BackendSpec::PandaFci { robot, protocol },
+            ModelSpec::Panda {
+                base,
+                gaz,
+                reflected_inertia,
+            },
+        ) => {
             let fci = PandaFci::new(*robot, *protocol, ConnectOptions::default());
-            let agent = build::panda(spec, *base, *gaz, scenario, OnPanda(fci));
+            let variant = build::PandaVariant {
+                gaz: *gaz,
+                reflected_inertia: *reflected_inertia,
+            };
+            let agent = build::panda(spec, *base, variant, scenario, OnPanda(fci));
             Ok(build::bounded(agent, spec))
         }
         (

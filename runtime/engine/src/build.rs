@@ -8,6 +8,7 @@ use coop_agents::laws::{
     ConstantInertia, GravityCompensation, IdaPbc, JointQuadratic, RPbc, SingularityGuard,
     Theorem6Form, UavJ2, UavSolution,
 };
+use coop_agents::models::panda::reflected_inertia::FRANKA_REFLECTED_INERTIA;
 use coop_agents::models::panda::{FlangeHeightPotential, HeldHeight, PandaModel};
 use coop_agents::models::planar_arm::Link;
 use coop_agents::models::{Placed, PlanarArm, PointMass, Uav};
@@ -71,10 +72,17 @@ fn simulated(spec: &AgentSpec, scenario: &Scenario) -> Box<dyn Agent> {
             scenario,
             Simulated::of(spec, scenario, None),
         ),
-        ModelSpec::Panda { base, gaz } => panda(
+        ModelSpec::Panda {
+            base,
+            gaz,
+            reflected_inertia,
+        } => panda(
             spec,
             *base,
-            *gaz,
+            PandaVariant {
+                gaz: *gaz,
+                reflected_inertia: *reflected_inertia,
+            },
             scenario,
             Simulated::of(spec, scenario, Some(panda_limits())),
         ),
@@ -207,21 +215,36 @@ where
 /// The Panda as the control laws see it: placed at `base` in the cooperative plane.
 pub type PlacedPanda = Placed<PandaModel, 2>;
 
+/// Which Panda model a scenario asks for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PandaVariant {
+    /// Gaz et al.'s identified arm instead of the URDF with the hand.
+    pub gaz: bool,
+    /// Each motor's reflected inertia on `M`'s diagonal (`drives = "panda"`).
+    pub reflected_inertia: bool,
+}
+
 /// The Panda, placed at `base` in the cooperative plane, with the Section-7 flange-height
 /// potential as V_s (IDA-PBC) or as Theorem 4's subtask V_p (r-PBC). The model is the one the FCI
-/// emulator simulates (URDF inertials with the hand), or Gaz et al.'s identified arm.
+/// emulator simulates (URDF inertials with the hand), or Gaz et al.'s identified arm; with
+/// `reflected_inertia`, plus the drives' inertia of the emulator's default plant.
 pub fn panda(
     spec: &AgentSpec,
     base: [f64; 2],
-    gaz: bool,
+    variant: PandaVariant,
     scenario: &Scenario,
     finish: impl Finish<7, PlacedPanda>,
 ) -> Box<dyn Agent> {
     let (method, guard) = (scenario.method, &scenario.guard);
-    let inner = if gaz {
+    let rigid = if variant.gaz {
         PandaModel::gaz_identified()
     } else {
         coop_hal::franka::emulator::panda_model().expect("the built-in Panda URDF parses")
+    };
+    let inner = if variant.reflected_inertia {
+        rigid.with_reflected_inertia(FRANKA_REFLECTED_INERTIA)
+    } else {
+        rigid
     };
     let held = |h: Option<(f64, f64)>| {
         h.map(|(k, z_ref)| HeldHeight {

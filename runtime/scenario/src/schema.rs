@@ -100,6 +100,10 @@ pub struct RawAgent {
     pub coordinates: Option<Spanned<String>>,
     /// panda: which parameters, `"urdf"` (default: the URDF the FCI emulator serves) or `"gaz"`.
     pub parameters: Option<Spanned<String>>,
+    /// panda: the joints' drives in the model, `"rigid"` (default: the links alone, as
+    /// `load_model` serves them) or `"panda"` (plus each motor's reflected inertia, as `coop
+    /// emulate panda` simulates by default).
+    pub drives: Option<Spanned<String>>,
     /// point-mass: mass (kg); default 1.
     pub mass: Option<SF64>,
     pub ida_pbc: Option<RawIda>,

@@ -112,10 +112,12 @@ pub enum ModelSpec {
     PointMass {
         mass: f64,
     },
-    /// Franka Panda (7 joints); z = flange (x, y) + `base`; `gaz`: the Gaz et al. parameters.
+    /// Franka Panda (7 joints); z = flange (x, y) + `base`; `gaz`: the Gaz et al. parameters;
+    /// `reflected_inertia`: the model includes each motor's reflected inertia (`drives = "panda"`).
     Panda {
         base: [f64; 2],
         gaz: bool,
+        reflected_inertia: bool,
     },
 }
 

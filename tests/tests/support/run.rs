@@ -292,14 +292,15 @@ pub fn elisa3_emulator_args(socket: &Path) -> Vec<String> {
 }
 
 /// An E2/E3 scenario `text` with its agents `panda` and `elisa3` on their robots: the Panda
-/// over FCI v5 at `fci` (`host:port`), the Elisa-3 on the base station at `socket`.
+/// over FCI v5 at `fci` (`host:port`), its model with the drives' inertia of `coop emulate
+/// panda`'s default plant (`drives = "panda"`); the Elisa-3 on the base station at `socket`.
 pub fn with_emulated_robots(text: &str, fci: &str, socket: &Path) -> String {
     let (x0, y0) = ELISA3_AXLE;
     let text = text
         .replacen(
             "name = \"panda\"\n",
             &format!(
-                "name = \"panda\"\nbackend = {{ kind = \"panda-fci\", robot = \"{fci}\", protocol = \"v5\" }}\n"
+                "name = \"panda\"\nbackend = {{ kind = \"panda-fci\", robot = \"{fci}\", protocol = \"v5\" }}\ndrives = \"panda\"\n"
             ),
             1,
         )

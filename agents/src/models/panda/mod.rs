@@ -18,6 +18,10 @@
 //!   central differences); tests check both against central differences.
 //!   Friction is not part of the model (the robot compensates it); [`friction::gaz_friction`]
 //!   gives Gaz et al.'s identified joint friction (docs/hardware.md B.3) for a simulated plant.
+//! * **Drives**: by default `M(q)` is the links' alone, the rigid-body model the robot serves
+//!   for `load_model`. [`PandaModel::with_reflected_inertia`] adds each motor's reflected inertia
+//!   `B = diag(b_j)` ([`reflected_inertia`]) for a controller whose robot has drives that the
+//!   joint torque loop does not hide (the FCI emulator's default plant does not).
 //!
 //! No method allocates; only the constructors (URDF parsing) do.
 
@@ -28,6 +32,7 @@ mod gaz;
 mod height_potential;
 pub mod limits;
 mod recursive;
+pub mod reflected_inertia;
 mod spatial;
 mod urdf;
 
@@ -69,7 +74,7 @@ impl PandaParameters {
 /// Everything the r-PBC step needs from the Panda at one state, from one kinematic pass.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PandaDynamics {
-    /// `M(q)` (kg m^2).
+    /// `M(q)`, with the reflected inertia if the model has it (kg m^2).
     pub mass: SMatrix<f64, 7, 7>,
     /// `dM/dt` along `q_dot` (kg m^2/s).
     pub mass_dot: SMatrix<f64, 7, 7>,
@@ -93,6 +98,8 @@ pub struct PandaModel {
     chain: PandaChain,
     prepared: recursive::PreparedChain,
     parameters: PandaParameters,
+    /// `B = diag(b_j)` added to `M(q)` (kg m^2); zero for the rigid-body model.
+    reflected_inertia: SVector<f64, 7>,
 }
 
 /// The Panda URDF shipped with coop (`agents/data/panda/panda.urdf`, franka_description,
@@ -141,7 +148,31 @@ impl PandaModel {
             prepared: recursive::PreparedChain::new(&chain),
             chain,
             parameters,
+            reflected_inertia: SVector::<f64, 7>::zeros(),
         }
+    }
+
+    /// The same arm with each joint's reflected motor inertia `b_j >= 0` (kg m^2) added to the
+    /// diagonal of `M(q)` ([`reflected_inertia`]), e.g.
+    /// [`reflected_inertia::FRANKA_REFLECTED_INERTIA`].
+    pub fn with_reflected_inertia(&self, b: [f64; 7]) -> PandaModel {
+        PandaModel {
+            reflected_inertia: SVector::<f64, 7>::from(b),
+            ..self.clone()
+        }
+    }
+
+    /// The reflected inertia on `M`'s diagonal (kg m^2); zero for the rigid-body model.
+    pub fn reflected_inertia(&self) -> [f64; 7] {
+        self.reflected_inertia.into()
+    }
+
+    /// `M_rigid + B`.
+    fn with_drives(&self, mut m: SMatrix<f64, 7, 7>) -> SMatrix<f64, 7, 7> {
+        for j in 0..7 {
+            m[(j, j)] += self.reflected_inertia[j];
+        }
+        m
     }
 
     /// The chain laid out for the per-step passes.
@@ -156,7 +187,10 @@ impl PandaModel {
         let mut chain = self.chain;
         let body = &mut chain.joints[PANDA_DOF - 1].body;
         *body = body.merged(&payload.transformed(&chain.flange));
-        Self::new(chain, self.parameters)
+        PandaModel {
+            reflected_inertia: self.reflected_inertia,
+            ..Self::new(chain, self.parameters)
+        }
     }
 
     /// Which parameter set this model uses.
@@ -239,7 +273,7 @@ impl PandaModel {
         let (mass, mass_dot) = recursive::mass_matrix_and_dot(&kin, &vel, &comp, &comp_rates);
         let gravity = recursive::gravity(&kin, &comp);
         PandaDynamics {
-            mass,
+            mass: self.with_drives(mass),
             mass_dot,
             coriolis: recursive::coriolis(&kin, &vel, &links, q_dot),
             gravity,
@@ -263,13 +297,20 @@ fn frame_pose(kin: &recursive::Kinematics, frame: &Isometry3<f64>) -> Isometry3<
 
 impl MechanicalModel<7, 7, 2> for PandaModel {
     fn kind(&self) -> &'static str {
-        self.parameters.kind()
+        match (
+            self.parameters,
+            self.reflected_inertia.iter().any(|b| *b != 0.0),
+        ) {
+            (p, false) => p.kind(),
+            (PandaParameters::Urdf, true) => "panda-urdf-drives",
+            (PandaParameters::GazIdentified, true) => "panda-gaz2019-drives",
+        }
     }
 
     fn mass_matrix(&self, q: &Vector<7>) -> Matrix<7, 7> {
         let kin = recursive::kinematics(&self.prepared, q);
         let comp = recursive::composite(&recursive::link_inertias(&self.prepared, &kin));
-        recursive::mass_matrix(&kin, &comp)
+        self.with_drives(recursive::mass_matrix(&kin, &comp))
     }
 
     fn mass_matrix_dot(&self, q: &Vector<7>, q_dot: &Vector<7>) -> Matrix<7, 7> {

@@ -39,16 +39,9 @@ pub struct JointDrives {
     pub friction: Friction,
 }
 
-/// Franka's FR3 reflected inertia per axis (kg m^2), Drake franka_description README @ 2cd0643e.
-pub const FRANKA_REFLECTED_INERTIA: [f64; 7] = [
-    0.605721456,
-    0.605721456,
-    0.462474144,
-    0.462474144,
-    0.205544064,
-    0.205544064,
-    0.205544064,
-];
+/// Franka's FR3 reflected inertia per axis (kg m^2), Drake franka_description README @ 2cd0643e
+/// (the agents crate holds the values, so that a controller's model can include them too).
+pub use coop_agents::models::panda::reflected_inertia::FRANKA_REFLECTED_INERTIA;
 
 impl JointDrives {
     /// No drives: the rigid-body model alone.

@@ -278,6 +278,18 @@ impl Check<'_> {
             Some(g) => self.finite(g, &field("gravity"))?,
             None => 9.81,
         };
+        for (name, value) in [("parameters", &a.parameters), ("drives", &a.drives)] {
+            if let Some(v) = value {
+                if a.model.get_ref() != "panda" {
+                    return self.err(
+                        v.span(),
+                        &field(name),
+                        v.get_ref(),
+                        "only a model = \"panda\" has it",
+                    );
+                }
+            }
+        }
         let model = match a.model.get_ref().as_str() {
             "planar-arm" => {
                 let Some(links) = &a.links else {
@@ -395,7 +407,23 @@ impl Check<'_> {
                         )
                     }
                 };
-                ModelSpec::Panda { base, gaz }
+                let reflected_inertia = match a.drives.as_ref().map(|d| d.get_ref().as_str()) {
+                    None | Some("rigid") => false,
+                    Some("panda") => true,
+                    Some(other) => {
+                        return self.err(
+                            a.drives.as_ref().unwrap().span(),
+                            &field("drives"),
+                            other,
+                            "use \"rigid\" or \"panda\"",
+                        )
+                    }
+                };
+                ModelSpec::Panda {
+                    base,
+                    gaz,
+                    reflected_inertia,
+                }
             }
             "point-mass" => {
                 let mass = match &a.mass {
