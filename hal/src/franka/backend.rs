@@ -215,6 +215,16 @@ impl RobotBackend<7, 7> for PandaFci {
         Ok(())
     }
 
+    /// What the robot was sent last, after the client's filter and limits (gravity excluded,
+    /// as sent: the robot adds it), so that a run reports the torques the arm got, as the
+    /// simulated backend does.
+    fn applied(&self) -> Option<JointCommand<7>> {
+        let tau = self.robot.as_ref()?.last_sent_torques()?;
+        Some(JointCommand {
+            tau: Vector::<7>::from(tau),
+        })
+    }
+
     fn stop(&mut self) -> Result<(), BackendError> {
         match self.lifecycle {
             Lifecycle::Active => {

@@ -223,6 +223,16 @@ impl Robot {
         &self.state
     }
 
+    /// The torques of the newest command of the running torque motion (N m, gravity excluded),
+    /// as sent: after the guard's filter, rate limiter and torque limits. `None` outside a
+    /// torque motion or before its first command.
+    pub fn last_sent_torques(&self) -> Option<[f64; 7]> {
+        self.motion
+            .as_ref()
+            .filter(|m| m.mode.is_none() && m.summary.cycles > 0)
+            .map(|m| m.last_command.control.tau_J_d)
+    }
+
     /// True while a motion started by this client runs.
     pub fn motion_active(&self) -> bool {
         self.motion.is_some()
