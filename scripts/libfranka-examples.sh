@@ -12,7 +12,9 @@
 #         scripts/python-env.sh). cpp: the C++ examples below, built with cmake against a
 #         libfranka build: $LIBFRANKA_BUILD (a build directory holding FrankaConfig.cmake) or one
 #         made here from the checkout (Debian's cmake, libpoco-dev, libeigen3-dev, libfmt-dev
-#         and pip's Pinocchio, `pip install pin`, are enough).
+#         and pip's Pinocchio in $PYTHON's environment, `pip install pin cmeel-urdfdom-headers`,
+#         are enough: Pinocchio 4.1's CMake files need urdfdom_headers, which `pin` does not
+#         pull in).
 #
 # Each example gets a fresh emulator (the hand on the next port, an object of 20 mm between its
 # fingers); an example that waits for Enter is fed one. A row passes when the program exits 0,
@@ -133,8 +135,11 @@ if [ "$which" != python ]; then
     build=${LIBFRANKA_BUILD:-}
     if [ -z "$build" ]; then
         build=$work/libfranka-build
+        # pip's Pinocchio installs its CMake files below the environment's cmeel prefix.
+        prefix=$("$python" -m cmeel cmake 2>/dev/null | tail -1) ||
+            { echo "no cmeel prefix in $python: pip install pin cmeel-urdfdom-headers" >&2; exit 2; }
         cmake -S "$checkout" -B "$build" -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTS=OFF \
-            -DBUILD_EXAMPLES=OFF >"$work/libfranka-cmake.log"
+            -DBUILD_EXAMPLES=OFF -DCMAKE_PREFIX_PATH="$prefix" >"$work/libfranka-cmake.log"
         cmake --build "$build" -j 2 >"$work/libfranka-build.log"
     fi
     [ -f "$build/FrankaConfig.cmake" ] || { echo "no FrankaConfig.cmake in $build" >&2; exit 2; }
