@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use coop_agents::models::panda::{
-    limits, FlangeHeightPotential, PandaModel, PandaModelError, PandaParameters,
+    limits, FlangeHeightPotential, PandaModel, PandaModelError, PandaParameters, PANDA_LINKS,
 };
 use coop_agents::{Matrix, MechanicalModel, Vector};
 use nalgebra::Rotation3;
@@ -330,6 +330,33 @@ fn flange_height_potential_gradient_and_hessian_match_finite_differences() {
         "height potential: max |dV/dq - FD| = {worst_g:.2e}, max |d2V/dq2 - FD| = {worst_h:.2e}"
     );
     assert!(worst_g < 1e-7 && worst_h < 1e-6);
+}
+
+#[test]
+fn link_transforms_compose_to_the_flange_pose() {
+    for model in [urdf_model(), PandaModel::gaz_identified()] {
+        for (q, _) in states(7, 20) {
+            let links = model.link_transforms(&q);
+            assert_eq!(links.len() + 1, PANDA_LINKS.len());
+            let mut pose = nalgebra::Isometry3::identity();
+            let origins = model.joint_origins(&q);
+            for (i, t) in links.iter().enumerate() {
+                pose *= t;
+                // Links 1..7 sit at the joint origins.
+                if i < 7 {
+                    assert!((pose.translation.vector - origins[i]).norm() < 1e-9);
+                }
+            }
+            let flange = model.flange_pose(&q);
+            let dp = (pose.translation.vector - flange.translation.vector).norm();
+            let dr = pose.rotation.angle_to(&flange.rotation);
+            assert!(
+                dp < 1e-9 && dr < 1e-9,
+                "{:?}: {dp} m, {dr} rad",
+                model.kind()
+            );
+        }
+    }
 }
 
 #[test]

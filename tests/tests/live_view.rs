@@ -132,6 +132,48 @@ fn sim_live_view_serves_every_channel() {
     assert!(!first.message.is_empty());
 }
 
+/// A Panda in the live view (E1's): `/tf` chains its URDF link frames from `world` through
+/// `panda/base` to `panda/panda_link8`, and `/scene` draws each link in its own frame.
+#[test]
+fn sim_live_view_draws_the_panda_in_its_link_frames() {
+    use foxglove::Decode;
+    let sc = scenario("paper-e1-leader.toml");
+    let (mut child, err, line) = live_sim(&sc, "2");
+    let seen = foxglove_ws::watch(
+        live_addr(&line),
+        Duration::from_secs(10),
+        Duration::from_secs(6),
+    );
+    let status = child.wait().unwrap();
+    assert!(status.success(), "coop sim failed: {:?}", err.seen);
+    let tf = foxglove::messages::FrameTransforms::decode(&seen.on("/tf").first[..]).unwrap();
+    let parent = |child: &str| {
+        tf.transforms
+            .iter()
+            .find(|t| t.child_frame_id == child)
+            .map(|t| t.parent_frame_id.clone())
+            .unwrap_or_else(|| panic!("{child} not on /tf"))
+    };
+    assert_eq!(parent("panda/base"), "world");
+    assert_eq!(parent("panda/panda_link0"), "panda/base");
+    for i in 1..=8 {
+        assert_eq!(
+            parent(&format!("panda/panda_link{i}")),
+            format!("panda/panda_link{}", i - 1)
+        );
+    }
+    let scene = foxglove::messages::SceneUpdate::decode(&seen.on("/scene").first[..]).unwrap();
+    for i in 0..=8 {
+        let id = format!("agent/panda/panda_link{i}");
+        let e = scene
+            .entities
+            .iter()
+            .find(|e| e.id == id)
+            .unwrap_or_else(|| panic!("{id} not in the scene"));
+        assert_eq!(e.frame_id, format!("panda/panda_link{i}"));
+    }
+}
+
 #[test]
 fn run_live_view_serves_every_channel() {
     let sc = scenario("paper-s2-rpbc-two-arms.toml");

@@ -218,11 +218,7 @@ pub fn panda(
     finish: impl Finish<7, PlacedPanda>,
 ) -> Box<dyn Agent> {
     let (method, guard) = (scenario.method, &scenario.guard);
-    let inner = if gaz {
-        PandaModel::gaz_identified()
-    } else {
-        coop_hal::franka::emulator::panda_model().expect("the built-in Panda URDF parses")
-    };
+    let inner = panda_model(gaz);
     let held = |h: Option<(f64, f64)>| {
         h.map(|(k, z_ref)| HeldHeight {
             model: inner.clone(),
@@ -247,6 +243,17 @@ pub fn panda(
             let law = rpbc_law(r, guard, held(r.height));
             finish.finish(model, law)
         }
+    }
+}
+
+/// The Panda model of an agent with `gaz` (its [`coop_scenario::ModelSpec::Panda`] flag): the one the FCI
+/// emulator simulates (URDF inertials with the hand), or Gaz et al.'s identified arm. Also what
+/// the live view draws the arm's links with.
+pub fn panda_model(gaz: bool) -> PandaModel {
+    if gaz {
+        PandaModel::gaz_identified()
+    } else {
+        coop_hal::franka::emulator::panda_model().expect("the built-in Panda URDF parses")
     }
 }
 

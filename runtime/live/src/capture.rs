@@ -114,6 +114,7 @@ impl Capture {
             return;
         };
         a.present = true;
+        set(&mut a.q, s.q);
         set(&mut a.z, s.z);
         set(&mut a.z_dot, s.z_dot);
         set(&mut a.tau, s.tau);

@@ -6,6 +6,8 @@
 pub struct AgentFrame {
     /// Whether the step had a sample of this agent (a silent agent has none).
     pub present: bool,
+    /// Configuration q (rad or m): a Panda's links are drawn from it.
+    pub q: Vec<f64>,
     /// Cooperative coordinates z (m) and their velocity (m/s).
     pub z: Vec<f64>,
     pub z_dot: Vec<f64>,

@@ -1,13 +1,16 @@
 //! [`Layout`]: what the scene draws for a scenario, fixed before the run.
 
-use coop_scenario::{BackendSpec, Scenario};
+use super::panda::PandaLinks;
+use coop_scenario::{BackendSpec, ModelSpec, Scenario};
 
 /// How an agent is drawn.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum AgentShape {
     /// Its outline (base, joints, tip) as a line strip with a ball per joint: planar arms, the
-    /// UAV, the Panda (its outline in the cooperative plane, not its 3-D joint frames).
+    /// UAV.
     Lines,
+    /// Its URDF links in their 3-D frames ([`PandaLinks`]): the Panda.
+    Panda,
     /// A ball at z: a point mass.
     Ball,
     /// A disc of the robot's size at z: an Elisa-3.
@@ -23,6 +26,8 @@ pub struct LayoutAgent {
     pub reference: Option<[f64; 2]>,
     /// Colour, red, green, blue in 0..1.
     pub rgb: [f64; 3],
+    /// A Panda's links ([`AgentShape::Panda`]).
+    pub panda: Option<PandaLinks>,
 }
 
 /// The scenario's agents and edges as the scene shows them.
@@ -52,15 +57,25 @@ impl Layout {
             .agents
             .iter()
             .enumerate()
-            .map(|(i, a)| LayoutAgent {
-                name: a.name.clone(),
-                shape: match (&a.backend, a.model.kind()) {
-                    (BackendSpec::Elisa3 { .. }, _) => AgentShape::Elisa3,
-                    (_, "point-mass") => AgentShape::Ball,
-                    _ => AgentShape::Lines,
-                },
-                reference: a.leader.as_ref().map(|l| l.z_star),
-                rgb: PALETTE[i % PALETTE.len()],
+            .map(|(i, a)| {
+                let panda = match a.model {
+                    ModelSpec::Panda { base, gaz } => {
+                        Some(PandaLinks::new(coop_engine::build::panda_model(gaz), base))
+                    }
+                    _ => None,
+                };
+                LayoutAgent {
+                    name: a.name.clone(),
+                    shape: match (&a.backend, &a.model) {
+                        (BackendSpec::Elisa3 { .. }, _) => AgentShape::Elisa3,
+                        (_, ModelSpec::PointMass { .. }) => AgentShape::Ball,
+                        (_, ModelSpec::Panda { .. }) => AgentShape::Panda,
+                        _ => AgentShape::Lines,
+                    },
+                    reference: a.leader.as_ref().map(|l| l.z_star),
+                    rgb: PALETTE[i % PALETTE.len()],
+                    panda,
+                }
             })
             .collect();
         Self {

@@ -1,14 +1,15 @@
 //! [`SceneBuilder`]: a [`Frame`] as Foxglove's well-known scene messages.
 //!
-//! Everything lies in the cooperative plane, drawn in the fixed frame `world` at height 0 (x, y
-//! in m). Agents: an outline (planar arms, UAV, Panda) as a line strip with a ball per joint, a
-//! point mass as a ball, an Elisa-3 as a disc of its size; each with its name. Edges: a thin line
-//! between their agents' z. The consensus point (the mean of every agent's z) as a grey ball,
-//! each leader's reference z*_i as a cube in its colour. `/tf`: a frame per agent at its z and
-//! one at the consensus point.
+//! The cooperative plane is the fixed frame `world` at height 0 (x, y in m). Agents: an outline
+//! (planar arms, UAV) as a line strip with a ball per joint, a point mass as a ball, an Elisa-3
+//! as a disc of its size, a Panda by its URDF links in 3-D ([`PandaLinks`]); each with its name.
+//! Edges: a thin line between their agents' z. The consensus point (the mean of every agent's z)
+//! as a grey ball, each leader's reference z*_i as a cube in its colour. `/tf`: a frame per agent
+//! at its z, one at the consensus point, and a Panda's link frames.
 
 use super::frame::{Event, Frame, Level};
 use super::layout::{AgentShape, Layout};
+use super::panda::PandaLinks;
 use super::topics::WORLD;
 use foxglove::messages::{
     line_primitive, log, Color, CubePrimitive, CylinderPrimitive, FrameTransform, FrameTransforms,
@@ -129,6 +130,7 @@ impl SceneBuilder {
     /// Every entity of the frame; entities of absent agents are left as they were.
     pub fn scene(&self, frame: &Frame, ts: Timestamp) -> SceneUpdate {
         let mut entities = Vec::with_capacity(self.layout.agents.len() * 2 + 2);
+        let mut links = Vec::new();
         for (la, a) in self.layout.agents.iter().zip(&frame.agents) {
             if !a.present {
                 continue;
@@ -136,8 +138,17 @@ impl SceneBuilder {
             let z = planar(&a.z);
             let mut e = Self::entity(format!("agent/{}", la.name), ts);
             let c = color(la.rgb, 1.0);
+            // A Panda with a configuration to draw: its links, each in its own frame.
+            let panda = match (la.shape, &la.panda) {
+                (AgentShape::Panda, Some(p)) if PandaLinks::drawable(&a.q) => Some(p),
+                _ => None,
+            };
+            if let Some(p) = panda {
+                p.entities(&la.name, ts, c, &mut links);
+            }
             match la.shape {
-                AgentShape::Lines if a.outline.len() >= 2 => {
+                _ if panda.is_some() => {}
+                AgentShape::Lines | AgentShape::Panda if a.outline.len() >= 2 => {
                     e.lines.push(LinePrimitive {
                         r#type: line_primitive::Type::LineStrip as i32,
                         pose: Some(pose([0.0, 0.0])),
@@ -162,11 +173,13 @@ impl SceneBuilder {
                     top_scale: 1.0,
                     color: Some(c),
                 }),
-                AgentShape::Ball | AgentShape::Lines => e.spheres.push(SpherePrimitive {
-                    pose: Some(pose(z)),
-                    size: Some(size(BALL_M, BALL_M, BALL_M)),
-                    color: Some(c),
-                }),
+                AgentShape::Ball | AgentShape::Lines | AgentShape::Panda => {
+                    e.spheres.push(SpherePrimitive {
+                        pose: Some(pose(z)),
+                        size: Some(size(BALL_M, BALL_M, BALL_M)),
+                        color: Some(c),
+                    })
+                }
             }
             e.texts.push(TextPrimitive {
                 pose: Some(pose([z[0], z[1] + 0.05])),
@@ -218,6 +231,7 @@ impl SceneBuilder {
             });
             entities.push(e);
         }
+        entities.append(&mut links);
         SceneUpdate {
             deletions: Vec::new(),
             entities,
@@ -248,6 +262,11 @@ impl SceneBuilder {
             .collect();
         if let Some(c) = Self::consensus(frame) {
             transforms.push(tf("consensus", c));
+        }
+        for (la, a) in self.layout.agents.iter().zip(&frame.agents) {
+            if let (true, Some(p)) = (a.present, &la.panda) {
+                p.transforms(&la.name, &a.q, ts, &mut transforms);
+            }
         }
         FrameTransforms { transforms }
     }

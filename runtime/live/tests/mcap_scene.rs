@@ -9,32 +9,143 @@ use coop_live::{Layout, LiveOptions, LiveServer, RecordingWithScene, SceneRecord
 use coop_record::McapRecorder;
 use foxglove::messages::{FrameTransforms, Log, SceneUpdate};
 use foxglove::{Decode, Encode};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use std::collections::HashMap;
 use std::path::Path;
 
 fn scenario() -> coop_scenario::Scenario {
-    let path =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper-s2-rpbc-two-arms.toml");
+    load("paper-s2-rpbc-two-arms.toml")
+}
+
+fn load(file: &str) -> coop_scenario::Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios")
+        .join(file);
     coop_scenario::load(&path).unwrap()
+}
+
+/// Runs `sc` for `duration_s` into a recording with its scene; returns the file's bytes.
+fn record(sc: &coop_scenario::Scenario, duration_s: f64) -> Vec<u8> {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("scene.mcap");
+    let mut rec = RecordingWithScene {
+        recorder: McapRecorder::create(&path).unwrap(),
+        scene: SceneRecorder::new(Layout::of(sc)),
+    };
+    let options = coop_engine::SimOptions {
+        duration_s: Some(duration_s),
+        ..Default::default()
+    };
+    {
+        let mut observers: Vec<&mut dyn RunObserver> = vec![&mut rec];
+        coop_engine::run(sc, &options, &mut observers).unwrap();
+    }
+    std::fs::read(&path).unwrap()
+}
+
+fn iso(t: &foxglove::messages::FrameTransform) -> Isometry3<f64> {
+    let (p, r) = (t.translation.unwrap(), t.rotation.unwrap());
+    Isometry3::from_parts(
+        Translation3::new(p.x, p.y, p.z),
+        UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(r.w, r.x, r.y, r.z)),
+    )
+}
+
+/// E1's Panda in the recording: at every scene step `/tf` chains `world` -> `panda/base` ->
+/// `panda/panda_link0` .. `panda/panda_link8`, and the chain ends at the flange pose of the
+/// model at the recorded q (placed at the scenario's base), to 1e-9; its x, y are the recorded
+/// z. Every entity of `/scene` hangs in a frame `/tf` publishes at the same time.
+#[test]
+fn recording_draws_the_panda_from_its_urdf_link_frames() {
+    let sc = load("paper-e1-leader.toml");
+    let bytes = record(&sc, 0.3);
+    let model = coop_engine::build::panda_model(false);
+    let mut q_at = HashMap::new();
+    let mut tfs = Vec::new();
+    let mut scenes = HashMap::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        match m.channel.topic.as_str() {
+            "/agent/panda" => {
+                let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+                let q: Vec<f64> = v["q"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect();
+                let z: Vec<f64> = v["z"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect();
+                q_at.insert(m.log_time, (q, z));
+            }
+            "/tf" => tfs.push((m.log_time, FrameTransforms::decode(&m.data[..]).unwrap())),
+            "/scene" => {
+                scenes.insert(m.log_time, SceneUpdate::decode(&m.data[..]).unwrap());
+            }
+            _ => {}
+        }
+    }
+    assert!(tfs.len() >= 9, "{} /tf messages", tfs.len());
+    for (t, tf) in &tfs {
+        let by_child: HashMap<&str, &foxglove::messages::FrameTransform> = tf
+            .transforms
+            .iter()
+            .map(|x| (x.child_frame_id.as_str(), x))
+            .collect();
+        let mut frame = "panda/panda_link8";
+        let mut chain = vec![frame];
+        let mut pose = Isometry3::identity();
+        while frame != "world" {
+            let x = by_child
+                .get(frame)
+                .unwrap_or_else(|| panic!("no transform to {frame} at {t} ns"));
+            pose = iso(x) * pose;
+            frame = x.parent_frame_id.as_str();
+            chain.push(frame);
+        }
+        chain.reverse();
+        let mut want_chain = vec!["world", "panda/base"];
+        let links: Vec<String> = (0..=8).map(|i| format!("panda/panda_link{i}")).collect();
+        want_chain.extend(links.iter().map(String::as_str));
+        assert_eq!(chain, want_chain);
+        let (q, z) = &q_at[t];
+        let base = match sc.agents[0].model {
+            coop_scenario::ModelSpec::Panda { base, .. } => base,
+            _ => unreachable!("E1's first agent is the Panda"),
+        };
+        let want = Isometry3::translation(base[0], base[1], 0.0)
+            * model.flange_pose(&coop_agents::Vector::<7>::from_column_slice(q));
+        let dp = (pose.translation.vector - want.translation.vector).norm();
+        let dr = pose.rotation.angle_to(&want.rotation);
+        assert!(dp < 1e-9 && dr < 1e-9, "at {t} ns: {dp} m, {dr} rad");
+        assert!((pose.translation.vector.x - z[0]).abs() < 1e-9);
+        assert!((pose.translation.vector.y - z[1]).abs() < 1e-9);
+        // The scene of the same step draws every link in a frame published here.
+        let scene = &scenes[t];
+        let frames: Vec<&str> = scene
+            .entities
+            .iter()
+            .filter(|e| e.id.starts_with("agent/panda/"))
+            .map(|e| e.frame_id.as_str())
+            .collect();
+        assert_eq!(frames.len(), 9, "one entity per link");
+        for f in scene.entities.iter().map(|e| e.frame_id.as_str()) {
+            assert!(
+                f == "world" || by_child.contains_key(f),
+                "{f} is not on /tf"
+            );
+        }
+    }
 }
 
 #[test]
 fn recording_carries_the_well_known_scene_messages() {
     let sc = scenario();
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("scene.mcap");
-    let mut rec = RecordingWithScene {
-        recorder: McapRecorder::create(&path).unwrap(),
-        scene: SceneRecorder::new(Layout::of(&sc)),
-    };
-    let options = coop_engine::SimOptions {
-        duration_s: Some(1.0),
-        ..Default::default()
-    };
-    {
-        let mut observers: Vec<&mut dyn RunObserver> = vec![&mut rec];
-        coop_engine::run(&sc, &options, &mut observers).unwrap();
-    }
-    let bytes = std::fs::read(&path).unwrap();
+    let bytes = record(&sc, 1.0);
     let want = |schema: Option<foxglove::Schema>| schema.unwrap();
     let mut scenes = Vec::new();
     let (mut tfs, mut logs, mut json) = (0, 0, 0);

@@ -95,6 +95,21 @@ pub struct PandaModel {
     parameters: PandaParameters,
 }
 
+/// The link frames of the Panda, base to flange, under franka_description's names: `panda_link0`
+/// (the base), `panda_link1` .. `panda_link7` (after joints 1..7) and `panda_link8` (the flange).
+/// [`PandaModel::link_transforms`] gives each in its parent.
+pub const PANDA_LINKS: [&str; PANDA_DOF + 2] = [
+    "panda_link0",
+    "panda_link1",
+    "panda_link2",
+    "panda_link3",
+    "panda_link4",
+    "panda_link5",
+    "panda_link6",
+    "panda_link7",
+    "panda_link8",
+];
+
 /// The Panda URDF shipped with coop (`agents/data/panda/panda.urdf`, franka_description,
 /// Apache-2.0): arm and hand, with the link inertias of franka_ros.
 pub const PANDA_URDF: &str = include_str!("../../../data/panda/panda.urdf");
@@ -184,6 +199,19 @@ impl PandaModel {
     /// Flange origin in the base frame (m).
     pub fn flange_position(&self, q: &Vector<7>) -> Vector3<f64> {
         recursive::kinematics(&self.prepared, q).flange_pos
+    }
+
+    /// Each link frame of [`PANDA_LINKS`] after the base in its parent's (translations in m):
+    /// entry `i < 7` is `panda_link{i+1}` in `panda_link{i}`, joint `i+1`'s origin times its
+    /// rotation by `q[i]` about its axis; entry 7 is the flange (`panda_link8`) in `panda_link7`.
+    /// Composed from the base they give [`Self::flange_pose`]. Allocates nothing.
+    pub fn link_transforms(&self, q: &Vector<7>) -> [Isometry3<f64>; PANDA_DOF + 1] {
+        let mut out = [Isometry3::identity(); PANDA_DOF + 1];
+        for (i, joint) in self.chain.joints.iter().enumerate() {
+            out[i] = joint.origin * UnitQuaternion::from_axis_angle(&joint.axis, q[i]);
+        }
+        out[PANDA_DOF] = self.chain.flange;
+        out
     }
 
     /// Origins of the joint frames 1..7 in the base frame (m).
