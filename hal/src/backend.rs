@@ -88,6 +88,17 @@ pub enum BackendError {
     },
 }
 
+/// What a backend did on its own to keep the robot safe, counted since it was made (a backend
+/// that does neither, or cannot tell, reports zeros).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct BackendCounters {
+    /// Command periods in which the backend's torque limits (magnitude or rate) changed the
+    /// command: the input saturated.
+    pub limited_steps: u64,
+    /// Times its watchdog engaged the brakes because the command went stale.
+    pub watchdog_brakes: u64,
+}
+
 /// A robot as the control loop sees it. `N` configuration coordinates, `M` inputs.
 ///
 /// `read` and `write` are on the real-time path: they must not allocate and make no system
@@ -116,5 +127,9 @@ pub trait RobotBackend<const N: usize, const M: usize> {
     /// The command the robot holds now, after the backend's limits, where the backend knows it.
     fn applied(&self) -> Option<JointCommand<M>> {
         None
+    }
+    /// Its [`BackendCounters`] so far. RT-safe.
+    fn counters(&self) -> BackendCounters {
+        BackendCounters::default()
     }
 }

@@ -8,5 +8,7 @@ pub mod backend;
 pub mod elisa3;
 pub mod franka;
 pub mod sim;
-pub use backend::{BackendError, ClockSource, JointCommand, JointState, Lifecycle, RobotBackend};
+pub use backend::{
+    BackendCounters, BackendError, ClockSource, JointCommand, JointState, Lifecycle, RobotBackend,
+};
 pub use sim::{SimulatedBackend, TorqueLimits};

@@ -286,6 +286,13 @@ where
         Some(self.applied)
     }
 
+    fn counters(&self) -> crate::BackendCounters {
+        crate::BackendCounters {
+            limited_steps: self.limited_steps,
+            watchdog_brakes: self.watchdog_brakes,
+        }
+    }
+
     fn stop(&mut self) -> Result<(), BackendError> {
         if self.lifecycle != Lifecycle::Error {
             self.lifecycle = Lifecycle::Stopped;

@@ -190,6 +190,72 @@ fn run_live_view_serves_every_channel() {
     assert!(t["cycles"].as_u64().unwrap() >= 1, "{t}");
 }
 
+/// The `/log` messages of the recording at `path`: (name, message) of each `foxglove.Log`.
+fn mcap_logs(path: &std::path::Path) -> Vec<(String, String)> {
+    use foxglove::Decode;
+    let bytes = std::fs::read(path).unwrap();
+    mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == "/log")
+        .map(|m| {
+            let l = foxglove::messages::Log::decode(&m.data[..]).unwrap();
+            (l.name, l.message)
+        })
+        .collect()
+}
+
+/// A scratch folder of this test process, removed by the caller.
+fn scratch(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("coop-live-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// What happens inside agent processes reaches the recording's `/log` (the live view's is the
+/// same stream): an agent whose law asks beyond its bound stops, and the recorder logs its
+/// fault under its name (the adversarial unstable loop: agent b at step 6); the Panda of E1,
+/// whose backend limits its joint-2 torque in its first 10 ms, is logged as saturated.
+/// Lock-step, so that both happen on every machine.
+#[test]
+fn run_logs_the_agent_processes_events() {
+    let d = scratch("events");
+    let fault = repo().join("runtime/scenario/tests/adversarial/stops/unstable-gains.toml");
+    let rec = d.join("fault.mcap");
+    let out = Command::new(coop())
+        .args(["run", "-q", "--lockstep"])
+        .arg(&fault)
+        .arg("--record")
+        .arg(&rec)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "the run must fail: {stderr}");
+    let logs = mcap_logs(&rec);
+    assert!(
+        logs.iter()
+            .any(|(name, what)| name == "agent b" && what.contains("beyond its bound")),
+        "{logs:?}"
+    );
+    let rec = d.join("saturated.mcap");
+    let out = Command::new(coop())
+        .args(["run", "-q", "--lockstep", "--duration", "0.05"])
+        .arg(scenario("paper-e1-leader.toml"))
+        .arg("--record")
+        .arg(&rec)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let logs = mcap_logs(&rec);
+    assert!(
+        logs.iter()
+            .any(|(name, what)| name == "agent panda" && what.contains("saturated")),
+        "{logs:?}"
+    );
+    std::fs::remove_dir_all(&d).ok();
+}
+
 #[test]
 fn a_client_that_never_reads_does_not_hold_the_run_back() {
     // A run paced to the wall clock (4 s) with a client that subscribes to everything and then

@@ -17,14 +17,20 @@
 use super::control::{Control, Mode};
 use super::error::DeployError;
 use super::timing::{self, AgentStages};
-use super::wire::{agent_process, AgentOut, EndOut, Phase, TimingOut, WireWave};
+use super::wire::{
+    agent_process, AgentOut, EndOut, FaultOut, FaultSeen, Phase, TimingOut, WireWave,
+};
 use coop_engine::agent::MAX_N;
 use coop_engine::node::Node;
 use coop_hal::ClockSource;
 use coop_rt::{CatchUp, Clock, MonotonicClock, PeriodicClock, RtRequest, VirtualClock};
 use coop_scenario::BackendSpec;
 use coop_transport::{Receiver, Sender, TransportError, TransportNode};
-use std::time::Duration;
+use std::time::{Duration, Instant};
+
+/// How long an agent that stops on an error waits for the recorder to log it before it exits
+/// (the recorder answers within its next 10 ms drain; a dead recorder never does).
+pub const FAULT_SEEN_WAIT: Duration = Duration::from_secs(2);
 
 /// No packet for this long on an end: the peer or the emulator is treated as silent (ns). The
 /// first packet of a link is expected only after its largest delay plus a sender period
@@ -67,6 +73,9 @@ pub struct AgentProcess<C: Clock = MonotonicClock> {
     tx: Vec<Sender<WireWave>>,
     rx: Vec<Receiver<WireWave>>,
     out: Sender<AgentOut>,
+    /// Why it stopped, to the recorder, and the recorder's answer ([`FaultOut`]).
+    fault: Sender<FaultOut>,
+    fault_seen: Receiver<FaultSeen>,
     sample: AgentOut,
     last_rx_ns: Vec<u64>,
     /// Per end: what crossed the transport, for the run's ledger ([`EndTransport`]).
@@ -133,6 +142,8 @@ impl<C: Clock> AgentProcess<C> {
             rx.push(svc.link_rx_receiver(node_t, peer, &name)?);
         }
         let out = svc.out_sender(node_t, &name)?;
+        let fault = svc.fault_sender(node_t, &name)?;
+        let fault_seen = svc.fault_seen_receiver(node_t, &name)?;
         // The incoming link of each end (links[e][d], d = 0 is a -> b, carries towards slot 1):
         // its first packet comes after its largest delay and one packet period.
         let links = coop_engine::links(sc)?;
@@ -157,6 +168,8 @@ impl<C: Clock> AgentProcess<C> {
             tx,
             rx,
             out,
+            fault,
+            fault_seen,
             sample: AgentOut::default(),
             last_rx_ns: vec![0; ends],
             transport: vec![EndTransport::default(); ends],
@@ -249,6 +262,9 @@ impl<C: Clock> AgentProcess<C> {
         o.energy_j = s.energy_j;
         o.storage_j = s.storage_j;
         o.leader_potential_j = self.node.leader_potential_j;
+        let c = self.node.agent.backend_counters();
+        o.limited_steps = c.limited_steps;
+        o.watchdog_brakes = c.watchdog_brakes;
         o.outline = s.outline;
         // In lock-step `now_ns` is 0 and no end is ever silent.
         for (j, last) in self.last_rx_ns.iter().enumerate() {
@@ -271,6 +287,31 @@ impl<C: Clock> AgentProcess<C> {
         s.output.record(t5 - t4);
         s.plant.record(t6 - t5);
         Ok(())
+    }
+}
+
+impl<C: Clock> AgentProcess<C> {
+    /// Tells the recorder why this process stops ([`FaultOut`]: the error with its causes, at
+    /// the step it was at) and waits, at most [`FAULT_SEEN_WAIT`], until the recorder has
+    /// logged it. After the loop ended, never in a step; a transport that fails here leaves
+    /// the error to the launcher alone.
+    fn report_fault(&self, e: &DeployError) {
+        let k = self.next_k.saturating_sub(1);
+        let what = super::error::with_causes(e);
+        if self
+            .fault
+            .send(FaultOut::new(k, k as f64 * self.ts, &what))
+            .is_err()
+        {
+            return;
+        }
+        let since = Instant::now();
+        while since.elapsed() < FAULT_SEEN_WAIT {
+            match self.fault_seen.try_receive() {
+                Ok(None) => std::thread::sleep(Duration::from_millis(2)),
+                Ok(Some(_)) | Err(_) => return,
+            }
+        }
     }
 }
 
@@ -324,6 +365,10 @@ fn serve<C: Clock>(
         .map_err(|e| DeployError::from(e).in_agent(name))?;
     let result = pace(&mut me, &port);
     let stopped = me.node.agent.stop();
+    // The robot is safe; now the recorder may learn why (its /log and events).
+    if let Err(e) = &result {
+        me.report_fault(e);
+    }
     result?;
     stopped.map_err(|fault| DeployError::Stopping {
         agent: name.to_string(),

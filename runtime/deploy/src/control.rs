@@ -111,11 +111,21 @@ impl Port {
     /// request of this process (SIGTERM, SIGHUP: [`super::signals`]) reads as [`Phase::Stop`],
     /// so every loop that waits for ticks ends the way a stop from the launcher ends it.
     pub fn next_tick(&self) -> Result<(Phase, u64), DeployError> {
+        self.next_tick_polling(|| Ok(()))
+    }
+
+    /// [`Port::next_tick`], calling `poll` after every wake-up without a tick (the recorder
+    /// answers an agent's fault while the launcher waits for that agent).
+    pub fn next_tick_polling(
+        &self,
+        mut poll: impl FnMut() -> Result<(), DeployError>,
+    ) -> Result<(Phase, u64), DeployError> {
         let since = Instant::now();
         loop {
             if let Some(t) = self.try_tick()? {
                 return Ok(t);
             }
+            poll()?;
             if since.elapsed() > LAUNCHER_SILENCE {
                 return Err(DeployError::LauncherSilent {
                     secs: LAUNCHER_SILENCE.as_secs(),

@@ -5,7 +5,7 @@
 
 use super::control::{Control, Mode};
 use super::error::DeployError;
-use super::wire::{AgentOut, EndOut, Phase, RECORDER};
+use super::wire::{AgentOut, EndOut, FaultOut, FaultSeen, Phase, RECORDER};
 use coop_engine::agent::V2;
 use coop_engine::observe::LinkSample;
 use coop_engine::observe::{AgentSample, EdgeSample, RunObserver};
@@ -16,11 +16,16 @@ use coop_live::{
     Event, Layout, Level, LiveObserver, LiveOptions, LiveServer, SceneRecorder, TimingFrame,
 };
 use coop_record::{ExtraChannel, McapRecorder};
+use coop_transport::Sender;
 use coop_transport::{Receiver, TransportNode};
 use std::collections::VecDeque;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
+
+/// A saturated input is logged as over once its backend's limits have not changed it for this
+/// long (s): a limiter that engages every few steps is one saturation, not hundreds.
+const SATURATION_QUIET_S: f64 = 0.1;
 
 /// Lock-step: how long a recorder waits for another host's samples of a step.
 const REMOTE_STEP_WAIT: Duration = Duration::from_secs(5);
@@ -167,6 +172,9 @@ struct Aggregate {
     scene: Option<SceneRecorder>,
     /// The live view's observer (`coop run --live`): it only copies and queues.
     live: Option<LiveObserver>,
+    /// Per agent: the time its backend last limited its input while that is logged as going
+    /// on (None: not saturated).
+    limited_at: Vec<Option<f64>>,
 }
 
 /// JSON Schema of the `/events` messages.
@@ -381,12 +389,47 @@ impl Aggregate {
     }
 
     /// Events in agent `i`'s new sample `s`: a stall (its loop woke far too late: the process
-    /// was stopped or starved), an end going silent or hearing packets again.
+    /// was stopped or starved), an end going silent or hearing packets again, its robot's
+    /// backend limiting its input (saturation) or braking on a stale command (watchdog).
     fn note_events(&mut self, i: usize, s: &AgentOut) {
-        let name = format!("agent {}", self.sc.agents[i].name);
         let before = self.last[i];
         let ts = self.sc.period_s;
         let mut new = Vec::new();
+        if s.limited_steps > before.map_or(0, |b| b.limited_steps) {
+            if self.limited_at[i].is_none() {
+                new.push((
+                    Level::Warning,
+                    s.t_s,
+                    format!(
+                        "input saturated: the robot's torque limits change the command ({} limited step(s) so far)",
+                        s.limited_steps
+                    ),
+                ));
+            }
+            self.limited_at[i] = Some(s.t_s);
+        } else if let Some(at) = self.limited_at[i] {
+            if s.t_s - at >= SATURATION_QUIET_S {
+                new.push((
+                    Level::Info,
+                    s.t_s,
+                    format!(
+                        "input within the robot's limits again ({} limited step(s) so far)",
+                        s.limited_steps
+                    ),
+                ));
+                self.limited_at[i] = None;
+            }
+        }
+        if s.watchdog_brakes > before.map_or(0, |b| b.watchdog_brakes) {
+            new.push((
+                Level::Warning,
+                s.t_s,
+                format!(
+                    "watchdog: the command went stale and the brakes hold the robot ({} time(s) so far)",
+                    s.watchdog_brakes
+                ),
+            ));
+        }
         if s.timing.stalls > before.map_or(0, |b| b.timing.stalls) {
             new.push((
                 Level::Warning,
@@ -421,28 +464,40 @@ impl Aggregate {
             }
         }
         for (level, t_s, what) in new {
-            if let (Some(m), Some(ch)) = (self.mcap.as_mut(), self.events_channel) {
-                let json = serde_json::json!({ "t": t_s, "process": name, "what": what });
-                m.write_json(ch, t_s, json.to_string().as_bytes());
-            }
-            let event = Event {
-                t_s,
-                level,
-                process: name.clone(),
-                what: what.clone(),
-            };
-            if let (Some(m), Some(scene)) = (self.mcap.as_mut(), self.scene.as_mut()) {
-                scene.event(m, &event);
-            }
-            if let Some(live) = self.live.as_mut() {
-                live.event(event);
-            }
-            self.events.push(super::launch::ProcessEvent {
-                t_s,
-                process: name.clone(),
-                what,
-            });
+            self.emit(i, level, t_s, what);
         }
+    }
+
+    /// Agent `i` stopped on an error: its [`FaultOut`].
+    fn fault(&mut self, i: usize, f: &FaultOut) {
+        self.emit(i, Level::Error, f.t_s, format!("stopped: {}", f.what()));
+    }
+
+    /// An event of agent `i` to every place events go: the MCAP's `/events` and `/log`, the
+    /// live view's `/log`, the run's report.
+    fn emit(&mut self, i: usize, level: Level, t_s: f64, what: String) {
+        let name = format!("agent {}", self.sc.agents[i].name);
+        if let (Some(m), Some(ch)) = (self.mcap.as_mut(), self.events_channel) {
+            let json = serde_json::json!({ "t": t_s, "process": name, "what": what });
+            m.write_json(ch, t_s, json.to_string().as_bytes());
+        }
+        let event = Event {
+            t_s,
+            level,
+            process: name.clone(),
+            what: what.clone(),
+        };
+        if let (Some(m), Some(scene)) = (self.mcap.as_mut(), self.scene.as_mut()) {
+            scene.event(m, &event);
+        }
+        if let Some(live) = self.live.as_mut() {
+            live.event(event);
+        }
+        self.events.push(super::launch::ProcessEvent {
+            t_s,
+            process: name,
+            what,
+        });
     }
 
     /// The summary after `steps_done` steps (the launcher adds the link ledger: it needs the
@@ -463,6 +518,23 @@ impl Aggregate {
             Vec::<LinkSummary>::new(),
             0.0,
         )
+    }
+}
+
+/// This host's agents' fault channels: why one stopped, and the answer that lets it exit.
+struct Faults(Vec<Option<(Receiver<FaultOut>, Sender<FaultSeen>)>>);
+
+impl Faults {
+    /// Logs every fault waiting and answers each.
+    fn poll(&self, agg: &mut Aggregate) -> Result<(), DeployError> {
+        for (i, f) in self.0.iter().enumerate() {
+            let Some((rx, seen)) = f else { continue };
+            while let Some(x) = rx.try_receive()? {
+                agg.fault(i, &x);
+                seen.send(FaultSeen { k: x.k })?;
+            }
+        }
+        Ok(())
     }
 }
 
@@ -537,6 +609,19 @@ pub fn run(
             false => Ok(None),
         })
         .collect::<Result<_, _>>()?;
+    let faults = Faults(
+        sc.agents
+            .iter()
+            .enumerate()
+            .map(|(i, a)| match ctl.is_here(i) {
+                true => Ok(Some((
+                    ctl.services.fault_receiver(&node_t, &a.name)?,
+                    ctl.services.fault_seen_sender(&node_t, &a.name)?,
+                ))),
+                false => Ok(None),
+            })
+            .collect::<Result<_, DeployError>>()?,
+    );
     let names: Vec<String> = sc.agents.iter().map(|a| a.name.clone()).collect();
     let mut recorder = match &mcap {
         Some(p) => Some(McapRecorder::create(p)?),
@@ -603,6 +688,7 @@ pub fn run(
         events_channel,
         scene,
         live,
+        limited_at: vec![None; sc.agents.len()],
         sc: sc.clone(),
     };
     if let (Some(x), Mode::LockStep) = (&across, ctl.mode) {
@@ -635,9 +721,10 @@ pub fn run(
     let mut max_k = 0;
     loop {
         let tick = match ctl.mode {
-            Mode::LockStep => Some(port.next_tick()?),
+            Mode::LockStep => Some(port.next_tick_polling(|| faults.poll(&mut agg))?),
             Mode::RealTime => {
                 port.waiter.wait(Duration::from_millis(10))?;
+                faults.poll(&mut agg)?;
                 port.try_tick()?
             }
         };
@@ -649,6 +736,7 @@ pub fn run(
                 port.ack(Phase::Record, k)?;
             }
             Some((Phase::Finish, _)) | Some((Phase::Stop, _)) => {
+                faults.poll(&mut agg)?;
                 drain(&mut rounds, None)?;
                 // Across hosts the other hosts' final samples may still be on their way.
                 if let Some(x) = across.as_mut() {

@@ -6,6 +6,8 @@
 //! | `coop/<run>/link/<from>/<to>/tx` | [`WireWave`] | agent `from` → netem |
 //! | `coop/<run>/link/<from>/<to>/rx` | [`WireWave`] | netem → agent `to` |
 //! | `coop/<run>/agent/<name>/out` | [`AgentOut`] | agent → recorder |
+//! | `coop/<run>/agent/<name>/fault` | [`FaultOut`] | agent → recorder, once, as it stops on an error |
+//! | `coop/<run>/agent/<name>/fault/seen` | [`FaultSeen`] | recorder → agent: the fault is logged |
 //! | `coop/<run>/clock/tick` | [`Tick`] | launcher → every process |
 //! | `coop/<run>/ctl/ack` | [`Ack`] | every process → launcher |
 //! | `coop/<run>/wake/<process>` | event | any writer → that process |
@@ -308,6 +310,10 @@ pub struct AgentOut {
     pub energy_j: f64,
     pub storage_j: f64,
     pub leader_potential_j: f64,
+    /// The robot backend's own safety actions so far (`coop_hal::BackendCounters`): command
+    /// periods its torque limits changed the input, times its watchdog braked.
+    pub limited_steps: u64,
+    pub watchdog_brakes: u64,
     pub outline: [[f64; 2]; MAX_OUTLINE],
     pub end: [EndOut; MAX_ENDS],
     pub timing: TimingOut,
@@ -335,11 +341,64 @@ impl Default for AgentOut {
             energy_j: 0.0,
             storage_j: 0.0,
             leader_potential_j: 0.0,
+            limited_steps: 0,
+            watchdog_brakes: 0,
             outline: [[0.0; 2]; MAX_OUTLINE],
             end: [EndOut::default(); MAX_ENDS],
             timing: TimingOut::default(),
         }
     }
+}
+
+/// Bytes of a [`FaultOut`]'s text.
+pub const FAULT_TEXT: usize = 1024;
+
+/// Why an agent process stopped on an error (a fault of its law or robot: a torque beyond its
+/// bound, a reflex, a robot's watchdog; or its transport), sent once after its loop ended and its
+/// robot was brought to a safe stop, never from the control step.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[repr(C)]
+pub struct FaultOut {
+    /// The step it stopped at, and its time (s).
+    pub k: u64,
+    pub t_s: f64,
+    /// The error with its causes, UTF-8, `len` bytes of `text` (cut at a character boundary).
+    pub len: u32,
+    pub _pad: u32,
+    pub text: [u8; FAULT_TEXT],
+}
+
+impl FaultOut {
+    /// The record of `what` at step `k`, time `t_s`.
+    pub fn new(k: u64, t_s: f64, what: &str) -> Self {
+        let mut n = what.len().min(FAULT_TEXT);
+        while !what.is_char_boundary(n) {
+            n -= 1;
+        }
+        let mut text = [0u8; FAULT_TEXT];
+        text[..n].copy_from_slice(&what.as_bytes()[..n]);
+        Self {
+            k,
+            t_s,
+            len: n as u32,
+            _pad: 0,
+            text,
+        }
+    }
+
+    /// Its text (what of it is valid UTF-8).
+    pub fn what(&self) -> String {
+        let n = (self.len as usize).min(FAULT_TEXT);
+        String::from_utf8_lossy(&self.text[..n]).into_owned()
+    }
+}
+
+/// The recorder's answer to a [`FaultOut`]: it is logged, the agent may exit (a sample still
+/// queued when its sender's process exits is not delivered).
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[repr(C)]
+pub struct FaultSeen {
+    pub k: u64,
 }
 
 /// The ports of a run, with the settings both ends use.
@@ -480,6 +539,63 @@ impl Services {
         agent: &str,
     ) -> Result<Receiver<AgentOut>, TransportError> {
         self.out(node, agent)?.receiver()
+    }
+
+    fn fault<'n>(
+        &self,
+        node: &'n TransportNode,
+        agent: &str,
+    ) -> Result<coop_transport::ChannelBuilder<'n, FaultOut>, TransportError> {
+        Ok(node
+            .channel::<FaultOut>(&self.names.custom(&format!("agent/{agent}/fault"))?)
+            .buffered(4)
+            .with_ports(2, 2))
+    }
+
+    /// The agent's fault sender; rings the recorder, which may be waiting for a tick.
+    pub fn fault_sender(
+        &self,
+        node: &TransportNode,
+        agent: &str,
+    ) -> Result<Sender<FaultOut>, TransportError> {
+        self.fault(node, agent)?
+            .ringing(&self.names.wake(RECORDER)?)
+            .sender()
+    }
+
+    pub fn fault_receiver(
+        &self,
+        node: &TransportNode,
+        agent: &str,
+    ) -> Result<Receiver<FaultOut>, TransportError> {
+        self.fault(node, agent)?.receiver()
+    }
+
+    fn fault_seen<'n>(
+        &self,
+        node: &'n TransportNode,
+        agent: &str,
+    ) -> Result<coop_transport::ChannelBuilder<'n, FaultSeen>, TransportError> {
+        Ok(node
+            .channel::<FaultSeen>(&self.names.custom(&format!("agent/{agent}/fault/seen"))?)
+            .buffered(4)
+            .with_ports(2, 2))
+    }
+
+    pub fn fault_seen_sender(
+        &self,
+        node: &TransportNode,
+        agent: &str,
+    ) -> Result<Sender<FaultSeen>, TransportError> {
+        self.fault_seen(node, agent)?.sender()
+    }
+
+    pub fn fault_seen_receiver(
+        &self,
+        node: &TransportNode,
+        agent: &str,
+    ) -> Result<Receiver<FaultSeen>, TransportError> {
+        self.fault_seen(node, agent)?.receiver()
     }
 
     /// The waiting end of process `process`'s wake-up.

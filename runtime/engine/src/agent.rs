@@ -11,8 +11,8 @@
 use coop_agents::laws::CooperativeLaw;
 use coop_agents::{MechanicalModel, Vector};
 use coop_hal::{
-    BackendError, ClockSource, JointCommand, Lifecycle, RobotBackend, SimulatedBackend,
-    TorqueLimits,
+    BackendCounters, BackendError, ClockSource, JointCommand, Lifecycle, RobotBackend,
+    SimulatedBackend, TorqueLimits,
 };
 
 pub type V2 = Vector<2>;
@@ -125,6 +125,8 @@ pub trait Agent: Send {
     fn advance(&mut self, dt_s: f64);
     /// The current step's signals (after `command`).
     fn signals(&self) -> &Signals;
+    /// What its robot's backend did on its own so far: saturated inputs, watchdog brakes.
+    fn backend_counters(&self) -> BackendCounters;
     /// From now on, `command` refuses an input beyond `bound` ([`AgentFault::TorqueLimit`])
     /// before it reaches the robot.
     fn set_torque_bound(&mut self, bound: TorqueBound);
@@ -339,6 +341,9 @@ where
     }
     fn signals(&self) -> &Signals {
         &self.signals
+    }
+    fn backend_counters(&self) -> BackendCounters {
+        self.backend.counters()
     }
     fn set_torque_bound(&mut self, b: TorqueBound) {
         let v = Vector::<M>::from_fn(|i, _| b.bound.get(i).copied().unwrap_or(f64::INFINITY));
