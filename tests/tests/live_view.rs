@@ -256,6 +256,133 @@ fn run_logs_the_agent_processes_events() {
     std::fs::remove_dir_all(&d).ok();
 }
 
+/// The JSON messages of topics starting with `prefix` in the recording at `path`, by topic,
+/// with each channel's schema name.
+fn mcap_json(
+    path: &std::path::Path,
+    prefix: &str,
+) -> std::collections::BTreeMap<String, (String, Vec<serde_json::Value>)> {
+    let bytes = std::fs::read(path).unwrap();
+    let mut by_topic =
+        std::collections::BTreeMap::<String, (String, Vec<serde_json::Value>)>::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if !m.channel.topic.starts_with(prefix) {
+            continue;
+        }
+        let schema = m.channel.schema.as_ref().unwrap().name.clone();
+        let e = by_topic
+            .entry(m.channel.topic.clone())
+            .or_insert((schema, Vec::new()));
+        e.1.push(serde_json::from_slice(&m.data).unwrap());
+    }
+    by_topic
+}
+
+/// A link ledger message: every field of `coop.LiveLink` present, counts integers, energies
+/// and time finite numbers; `lost` says whether the link's own counters are there too.
+fn check_ledger(topic: &str, v: &serde_json::Value, lost: bool) {
+    for f in [
+        "packets_sent",
+        "packets_received",
+        "packets_used",
+        "packets_late",
+        "packets_rejected",
+    ] {
+        assert!(v[f].is_u64(), "{topic}: {f} in {v}");
+    }
+    for f in ["t", "energy_sent_j", "energy_drawn_j"] {
+        assert!(
+            v[f].as_f64().is_some_and(f64::is_finite),
+            "{topic}: {f} in {v}"
+        );
+    }
+    for f in ["packets_lost", "packets_in_flight"] {
+        assert_eq!(v[f].is_u64(), lost, "{topic}: {f} in {v}");
+        assert!(v.get(f).is_some(), "{topic}: {f} in {v}");
+    }
+}
+
+/// `coop run --record` carries the live view's `/link/<from>-<to>` (each directed link's
+/// ledger, at the scene's 30 Hz of sample time) and `/timing/<agent>` (every cycle, the last
+/// with the quantiles) with the live view's JSON and schema names; `coop sim --record` the same
+/// `/link`, with the links' own lost and in-flight counts.
+#[test]
+fn recordings_carry_the_link_ledgers_and_the_timing() {
+    let d = scratch("ledger");
+    let sc = scenario("paper-s2-rpbc-two-arms.toml");
+    let rec = d.join("run.mcap");
+    let run = Launch::start(&[
+        sc.to_str().unwrap(),
+        "-q",
+        "--duration",
+        "1",
+        "--record",
+        rec.to_str().unwrap(),
+    ]);
+    let (status, err) = run.finish(Duration::from_secs(60));
+    assert!(status.success(), "coop run failed: {err}");
+    let links = mcap_json(&rec, "/link/");
+    assert_eq!(
+        links.keys().collect::<Vec<_>>(),
+        ["/link/arm_a-arm_b", "/link/arm_b-arm_a"]
+    );
+    for (topic, (schema, msgs)) in &links {
+        assert_eq!(schema, "coop.LiveLink");
+        // 1 s at 30 Hz of sample time; loosely, a ledger needs both ends' samples.
+        assert!(msgs.len() >= 20, "{topic}: {} messages", msgs.len());
+        msgs.iter().for_each(|v| check_ledger(topic, v, false));
+        let last = msgs.last().unwrap();
+        assert!(
+            last["packets_sent"].as_u64().unwrap() > 0,
+            "{topic}: {last}"
+        );
+    }
+    let timing = mcap_json(&rec, "/timing/");
+    assert_eq!(
+        timing.keys().collect::<Vec<_>>(),
+        ["/timing/arm_a", "/timing/arm_b"]
+    );
+    for (topic, (schema, msgs)) in &timing {
+        assert_eq!(schema, "coop.LiveTiming");
+        assert!(msgs.len() >= 500, "{topic}: {} messages", msgs.len());
+        for v in msgs {
+            assert!(v["t"].as_f64().is_some_and(f64::is_finite), "{topic}: {v}");
+            for f in [
+                "k",
+                "cycles",
+                "deadline_misses",
+                "skipped",
+                "wake_latency_ns",
+                "compute_ns",
+            ] {
+                assert!(v[f].is_u64(), "{topic}: {f} in {v}");
+            }
+        }
+        assert!(msgs.last().unwrap()["wake_q_ns"].is_array(), "{topic}");
+    }
+    let rec = d.join("sim.mcap");
+    let out = Command::new(coop())
+        .args(["sim", "-q", "--duration", "0.5", "--record"])
+        .arg(&rec)
+        .arg(&sc)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let links = mcap_json(&rec, "/link/");
+    assert_eq!(links.len(), 2, "{:?}", links.keys());
+    for (topic, (schema, msgs)) in &links {
+        assert_eq!(schema, "coop.LiveLink");
+        assert!(msgs.len() >= 10, "{topic}: {} messages", msgs.len());
+        msgs.iter().for_each(|v| check_ledger(topic, v, true));
+    }
+    std::fs::remove_dir_all(&d).ok();
+}
+
 #[test]
 fn a_client_that_never_reads_does_not_hold_the_run_back() {
     // A run paced to the wall clock (4 s) with a client that subscribes to everything and then

@@ -13,7 +13,7 @@ use coop_engine::stats::{AgentEnd, AgentStep, EndSample, RunStats};
 use coop_engine::summary::{LinkSummary, Summary};
 use coop_engine::{self, build};
 use coop_live::{
-    Event, Layout, Level, LiveObserver, LiveOptions, LiveServer, SceneRecorder, TimingFrame,
+    topics, Event, Layout, Level, LiveObserver, LiveOptions, LiveServer, SceneRecorder, TimingFrame,
 };
 use coop_record::{ExtraChannel, McapRecorder};
 use coop_transport::Sender;
@@ -172,6 +172,8 @@ struct Aggregate {
     scene: Option<SceneRecorder>,
     /// The live view's observer (`coop run --live`): it only copies and queues.
     live: Option<LiveObserver>,
+    /// A JSON message being written (reused).
+    json: Vec<u8>,
     /// Per agent: the time its backend last limited its input while that is logged as going
     /// on (None: not saturated).
     limited_at: Vec<Option<f64>>,
@@ -180,31 +182,22 @@ struct Aggregate {
 /// JSON Schema of the `/events` messages.
 const EVENT_SCHEMA: &str = r#"{"type":"object","properties":{"t":{"type":"number","description":"run time (s)"},"process":{"type":"string"},"what":{"type":"string"}},"required":["t","process","what"]}"#;
 
-/// JSON Schema of the `/timing/<agent>` messages.
-const TIMING_SCHEMA: &str = r#"{"type":"object","properties":{"k":{"type":"integer"},"cycles":{"type":"integer"},"deadline_misses":{"type":"integer"},"skipped":{"type":"integer"},"wake_latency_ns":{"type":"integer"},"compute_ns":{"type":"integer"},"wake_q_ns":{"type":"array","items":{"type":"integer"},"description":"final message only: p50, p90, p99, p99.9, p99.99, max"},"compute_q_ns":{"type":"array","items":{"type":"integer"},"description":"final message only: p50, p99, max"}},"required":["k","cycles","deadline_misses","skipped","wake_latency_ns","compute_ns"]}"#;
-
-/// One cycle's timing as a `/timing/<agent>` message (the final one carries the quantiles).
-fn timing_json(s: &AgentOut) -> String {
-    let t = &s.timing;
-    let mut j = format!(
-        "{{\"k\":{},\"cycles\":{},\"deadline_misses\":{},\"skipped\":{},\"wake_latency_ns\":{},\"compute_ns\":{}",
-        s.k, t.cycles, t.deadline_misses, t.skipped, t.wake_latency_ns, t.compute_ns
-    );
-    if s.last != 0 {
-        let list = |v: &[u64]| {
-            v.iter()
-                .map(|x| x.to_string())
-                .collect::<Vec<_>>()
-                .join(",")
-        };
-        j.push_str(&format!(
-            ",\"wake_q_ns\":[{}],\"compute_q_ns\":[{}]",
-            list(&t.wake_q_ns),
-            list(&t.compute_q_ns)
-        ));
+/// One cycle's timing as the live view shows it and the MCAP's `/timing/<agent>` records it
+/// (the agent's final sample carries the quantiles).
+fn timing_frame(s: &AgentOut) -> TimingFrame {
+    let x = &s.timing;
+    let last = s.last != 0;
+    TimingFrame {
+        present: true,
+        k: s.k,
+        cycles: x.cycles,
+        deadline_misses: x.deadline_misses,
+        skipped: x.skipped,
+        wake_latency_ns: x.wake_latency_ns,
+        compute_ns: x.compute_ns,
+        wake_q_ns: last.then_some(x.wake_q_ns),
+        compute_q_ns: last.then_some(x.compute_q_ns),
     }
-    j.push('}');
-    j
 }
 
 impl Aggregate {
@@ -295,20 +288,7 @@ impl Aggregate {
             if let Some(live) = self.live.as_mut() {
                 live.agent(i, &sample);
                 if original[i].is_some() {
-                    let x = &s.timing;
-                    live.timing(
-                        i,
-                        t,
-                        &TimingFrame {
-                            present: true,
-                            k: s.k,
-                            cycles: x.cycles,
-                            deadline_misses: x.deadline_misses,
-                            skipped: x.skipped,
-                            wake_latency_ns: x.wake_latency_ns,
-                            compute_ns: x.compute_ns,
-                        },
-                    );
+                    live.timing(i, t, &timing_frame(s));
                 }
             }
             if let Some(rec) = self.mcap.as_mut() {
@@ -318,7 +298,8 @@ impl Aggregate {
                 }
                 // Timing only for cycles that ran (not for a held sample).
                 if let (Some(ch), Some(_)) = (self.timing.get(i), &original[i]) {
-                    rec.write_json(*ch, t, timing_json(s).as_bytes());
+                    coop_live::json::timing(&mut self.json, t, &timing_frame(s));
+                    rec.write_json(*ch, t, &self.json);
                 }
             }
             if original[i].is_none() {
@@ -350,18 +331,16 @@ impl Aggregate {
             }
             self.last[i] = Some(*s);
         }
-        if self.live.is_some() {
+        if self.live.is_some() || self.scene.is_some() {
             self.links(t, samples);
         }
         self.stats.end_step(complete);
     }
 
-    /// Every directed link's ledger so far, from its two ends' counters, to the live view (the
-    /// emulator's own counters, lost and in flight, come only at the end).
+    /// Every directed link's ledger so far, from its two ends' counters, to the live view and
+    /// the recording's `/link/<from>-<to>` (the emulator's own counters, lost and in flight,
+    /// come only at the end).
     fn links(&mut self, t: f64, samples: &[Option<AgentOut>]) {
-        let Some(live) = self.live.as_mut() else {
-            return;
-        };
         let counters = |agent: usize, e: usize| {
             samples[agent]
                 .as_ref()
@@ -375,15 +354,18 @@ impl Aggregate {
                 else {
                     continue;
                 };
-                live.link(
-                    2 * e + d,
-                    &LinkSample {
-                        t_s: t,
-                        sender: &sender,
-                        receiver: &receiver,
-                        link: None,
-                    },
-                );
+                let sample = LinkSample {
+                    t_s: t,
+                    sender: &sender,
+                    receiver: &receiver,
+                    link: None,
+                };
+                if let Some(live) = self.live.as_mut() {
+                    live.link(2 * e + d, &sample);
+                }
+                if let (Some(m), Some(scene)) = (self.mcap.as_mut(), self.scene.as_mut()) {
+                    scene.link(m, 2 * e + d, &sample);
+                }
             }
         }
     }
@@ -664,9 +646,9 @@ pub fn run(
             events_channel = Some(r.add_json_channel("/events", "coop.RunEvent", EVENT_SCHEMA)?);
             for a in &sc.agents {
                 timing.push(r.add_json_channel(
-                    &format!("/timing/{}", a.name),
-                    "coop.AgentTiming",
-                    TIMING_SCHEMA,
+                    &topics::timing(&a.name),
+                    topics::TIMING_SCHEMA_NAME,
+                    topics::TIMING_SCHEMA,
                 )?);
             }
         }
@@ -688,6 +670,7 @@ pub fn run(
         events_channel,
         scene,
         live,
+        json: Vec::with_capacity(512),
         limited_at: vec![None; sc.agents.len()],
         sc: sc.clone(),
     };

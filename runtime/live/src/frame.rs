@@ -66,6 +66,10 @@ pub struct TimingFrame {
     /// This cycle's wake-up latency and compute time (ns).
     pub wake_latency_ns: u64,
     pub compute_ns: u64,
+    /// The loop's last cycle only: wake-up latency p50, p90, p99, p99.9, p99.99, max and
+    /// compute time p50, p99, max (ns).
+    pub wake_q_ns: Option<[u64; 6]>,
+    pub compute_q_ns: Option<[u64; 3]>,
 }
 
 /// A step of the run: every agent, edge, directed link (edge `e`'s a -> b at `2 e`, b -> a at

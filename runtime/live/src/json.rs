@@ -1,4 +1,6 @@
-//! The JSON messages of the live view's JSON channels (schemas in [`super::topics`]).
+//! The JSON messages of the live view's JSON channels (schemas in [`super::topics`]), written
+//! the same into the MCAP recording (`/link/<from>-<to>`, `/timing/<agent>`). Each function
+//! serialises into a buffer it clears first.
 
 use super::frame::{AgentFrame, EdgeFrame, LinkFrame, TimingFrame};
 use serde::Serialize;
@@ -46,6 +48,10 @@ struct Timing {
     skipped: u64,
     wake_latency_ns: u64,
     compute_ns: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    wake_q_ns: Option<[u64; 6]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    compute_q_ns: Option<[u64; 3]>,
 }
 
 /// Serialises into `out` (cleared first); non-finite numbers become `null`.
@@ -111,6 +117,8 @@ pub fn timing(out: &mut Vec<u8>, t: f64, x: &TimingFrame) {
             skipped: x.skipped,
             wake_latency_ns: x.wake_latency_ns,
             compute_ns: x.compute_ns,
+            wake_q_ns: x.wake_q_ns,
+            compute_q_ns: x.compute_q_ns,
         },
     );
 }

@@ -12,13 +12,14 @@
 //! Channels (topics, schema names and encodings in [`topics`]): `/agent/<name>`, `/edge/<a>-<b>`,
 //! `/link/<from>-<to>`, `/timing/<agent>` (`coop run` only) as JSON, and the well-known
 //! `/scene` (`foxglove.SceneUpdate`), `/tf` (`foxglove.FrameTransforms`) and `/log`
-//! (`foxglove.Log`) as protobuf. [`SceneRecorder`] writes the last three into an
-//! [`coop_record::McapRecorder`] beside its JSON channels.
+//! (`foxglove.Log`) as protobuf. [`SceneRecorder`] writes the last three, and the `/link`
+//! ledgers, into an [`coop_record::McapRecorder`] beside its JSON channels; [`json`] writes the
+//! live view's JSON for the recorder of `coop run` too (`/timing/<agent>`).
 
 mod capture;
 mod events;
 mod frame;
-mod json;
+pub mod json;
 mod layout;
 mod observer;
 mod panda;

@@ -1,17 +1,22 @@
 //! [`SceneRecorder`]: the live view's well-known messages (`/scene`, `/tf`, `/log`, protobuf
 //! with the schemas the `foxglove` crate ships) in an MCAP recording, beside its JSON channels,
-//! so that a recording opened in Foxglove shows the robots move. The scene is kept at
-//! [`SceneRecorder::RATE_HZ`] of sample time (the same steps on every run); log and message
-//! times are the sample time, as for the JSON channels.
+//! so that a recording opened in Foxglove shows the robots move; and the live view's link
+//! ledgers (`/link/<from>-<to>`, its JSON and schema) when the run hands it link samples. The
+//! scene and the ledgers are kept at [`SceneRecorder::RATE_HZ`] of sample time (the same steps
+//! on every run: a ledger's counters are cumulative, every step would double a recording for no
+//! news); log and message times are the sample time, as for the JSON channels.
 
 use super::capture::{Capture, Decimation};
 use super::events::SampleEvents;
 use super::frame::Event;
+use super::json;
 use super::layout::Layout;
 use super::scene::{timestamp, SceneBuilder};
 use super::topics;
 use super::LiveError;
-use coop_engine::observe::{AgentSample, EdgeSample, ObserverError, RunMeta, RunObserver};
+use coop_engine::observe::{
+    AgentSample, EdgeSample, LinkSample, ObserverError, RunMeta, RunObserver,
+};
 use coop_record::{ExtraChannel, McapRecorder, RecordError};
 use foxglove::messages::{FrameTransforms, Log, SceneUpdate};
 use foxglove::Encode;
@@ -24,6 +29,8 @@ pub struct SceneRecorder {
     events: SampleEvents,
     /// `/scene`, `/tf`, `/log`, once started.
     channels: Option<[ExtraChannel; 3]>,
+    /// `/link/<from>-<to>` per directed link (edge e's a -> b at 2 e), once started.
+    links: Vec<ExtraChannel>,
     buf: Vec<u8>,
 }
 
@@ -53,17 +60,30 @@ impl SceneRecorder {
             builder: SceneBuilder::new(layout),
             events: SampleEvents::new(names),
             channels: None,
+            links: Vec::new(),
             buf: Vec::with_capacity(4096),
         }
     }
 
-    /// Adds the three channels to `rec` (after its `start_run`) and logs the run's start.
+    /// Adds the channels to `rec` (after its `start_run`) and logs the run's start.
     pub fn start(&mut self, rec: &mut McapRecorder, meta: &RunMeta) -> Result<(), LiveError> {
         self.channels = Some([
             add::<SceneUpdate>(rec, topics::SCENE)?,
             add::<FrameTransforms>(rec, topics::TF)?,
             add::<Log>(rec, topics::LOG)?,
         ]);
+        let layout = self.builder.layout();
+        let name = |i: usize| layout.agents[i].name.as_str();
+        self.links = (0..2 * layout.edges.len())
+            .map(|l| {
+                let (from, to) = layout.link(l);
+                rec.add_json_channel(
+                    &topics::link(name(from), name(to)),
+                    topics::LINK_SCHEMA_NAME,
+                    topics::LINK_SCHEMA,
+                )
+            })
+            .collect::<Result<_, _>>()?;
         let e = self.events.start(meta);
         self.event(rec, &e);
         Ok(())
@@ -94,6 +114,12 @@ impl SceneRecorder {
         let t_s = frame.t_s;
         Self::write(&mut self.buf, rec, scene, t_s, &update);
         Self::write(&mut self.buf, rec, tf, t_s, &transforms);
+        for (ch, l) in self.links.iter().zip(&frame.links) {
+            if l.present {
+                json::link(&mut self.buf, t_s, l);
+                rec.write_json(*ch, t_s, &self.buf);
+            }
+        }
     }
 
     pub fn agent(&mut self, rec: &mut McapRecorder, index: usize, s: &AgentSample<'_>) {
@@ -106,6 +132,12 @@ impl SceneRecorder {
 
     pub fn edge(&mut self, rec: &mut McapRecorder, index: usize, s: &EdgeSample<'_>) {
         self.capture.edge(index, s);
+        self.write_done(rec);
+    }
+
+    /// Directed link `index`'s ledger (edge e's a -> b at 2 e, b -> a at 2 e + 1).
+    pub fn link(&mut self, rec: &mut McapRecorder, index: usize, s: &LinkSample<'_>) {
+        self.capture.link(index, s);
         self.write_done(rec);
     }
 
@@ -153,6 +185,12 @@ impl RunObserver for RecordingWithScene {
     fn edge(&mut self, index: usize, s: &EdgeSample<'_>) {
         self.recorder.edge(index, s);
         self.scene.edge(&mut self.recorder, index, s);
+    }
+    fn wants_links(&self) -> bool {
+        true
+    }
+    fn link(&mut self, index: usize, s: &LinkSample<'_>) {
+        self.scene.link(&mut self.recorder, index, s);
     }
     fn finish(&mut self) -> Result<(), ObserverError> {
         Ok(self.finish_file()?)

@@ -5,7 +5,8 @@
 
 /// The 3D scene: every agent, edge, the consensus point and the leaders' references.
 pub const SCENE: &str = "/scene";
-/// A frame per agent (`<name>`, at its z) and `consensus`, in the fixed frame `world`.
+/// A frame per agent (`<name>`, at its z) and `consensus`, in the fixed frame `world`; a Panda's
+/// link frames (`<name>/base`, `<name>/panda_link0` .. `panda_link8`).
 pub const TF: &str = "/tf";
 /// Events: the run's start and end, faults, reflexes, watchdogs, silent links, stalls.
 pub const LOG: &str = "/log";
@@ -101,7 +102,9 @@ pub const TIMING_SCHEMA: &str = r#"{
     "deadline_misses": {"type": "integer"},
     "skipped": {"type": "integer", "description": "grid points skipped"},
     "wake_latency_ns": {"type": "integer", "description": "this cycle's wake-up latency (ns)"},
-    "compute_ns": {"type": "integer", "description": "this cycle's compute time (ns)"}
+    "compute_ns": {"type": "integer", "description": "this cycle's compute time (ns)"},
+    "wake_q_ns": {"type": "array", "items": {"type": "integer"}, "description": "the loop's last cycle only: wake-up latency p50, p90, p99, p99.9, p99.99, max (ns)"},
+    "compute_q_ns": {"type": "array", "items": {"type": "integer"}, "description": "the loop's last cycle only: compute time p50, p99, max (ns)"}
   },
   "required": ["t", "k", "cycles", "deadline_misses", "skipped", "wake_latency_ns", "compute_ns"]
 }"#;
