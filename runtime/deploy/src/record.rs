@@ -513,7 +513,8 @@ impl Faults {
             let Some((rx, seen)) = f else { continue };
             while let Some(x) = rx.try_receive()? {
                 agg.fault(i, &x);
-                seen.send(FaultSeen { k: x.k })?;
+                // Best effort: an agent gone meanwhile is no reason for the recorder to stop.
+                let _ = seen.send(FaultSeen { k: x.k });
             }
         }
         Ok(())
