@@ -5,7 +5,7 @@
 
 use super::control::{Control, Mode};
 use super::error::DeployError;
-use super::wire::{AgentOut, EndOut, Phase, RECORDER};
+use super::wire::{AgentOut, EndOut, FaultOut, FaultSeen, Phase, RECORDER};
 use coop_engine::agent::V2;
 use coop_engine::observe::LinkSample;
 use coop_engine::observe::{AgentSample, EdgeSample, RunObserver};
@@ -13,14 +13,19 @@ use coop_engine::stats::{AgentEnd, AgentStep, EndSample, RunStats};
 use coop_engine::summary::{LinkSummary, Summary};
 use coop_engine::{self, build};
 use coop_live::{
-    Event, Layout, Level, LiveObserver, LiveOptions, LiveServer, SceneRecorder, TimingFrame,
+    topics, Event, Layout, Level, LiveObserver, LiveOptions, LiveServer, SceneRecorder, TimingFrame,
 };
 use coop_record::{ExtraChannel, McapRecorder};
+use coop_transport::Sender;
 use coop_transport::{Receiver, TransportNode};
 use std::collections::VecDeque;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
+
+/// A saturated input is logged as over once its backend's limits have not changed it for this
+/// long (s): a limiter that engages every few steps is one saturation, not hundreds.
+const SATURATION_QUIET_S: f64 = 0.1;
 
 /// Lock-step: how long a recorder waits for another host's samples of a step.
 const REMOTE_STEP_WAIT: Duration = Duration::from_secs(5);
@@ -167,36 +172,32 @@ struct Aggregate {
     scene: Option<SceneRecorder>,
     /// The live view's observer (`coop run --live`): it only copies and queues.
     live: Option<LiveObserver>,
+    /// A JSON message being written (reused).
+    json: Vec<u8>,
+    /// Per agent: the time its backend last limited its input while that is logged as going
+    /// on (None: not saturated).
+    limited_at: Vec<Option<f64>>,
 }
 
 /// JSON Schema of the `/events` messages.
 const EVENT_SCHEMA: &str = r#"{"type":"object","properties":{"t":{"type":"number","description":"run time (s)"},"process":{"type":"string"},"what":{"type":"string"}},"required":["t","process","what"]}"#;
 
-/// JSON Schema of the `/timing/<agent>` messages.
-const TIMING_SCHEMA: &str = r#"{"type":"object","properties":{"k":{"type":"integer"},"cycles":{"type":"integer"},"deadline_misses":{"type":"integer"},"skipped":{"type":"integer"},"wake_latency_ns":{"type":"integer"},"compute_ns":{"type":"integer"},"wake_q_ns":{"type":"array","items":{"type":"integer"},"description":"final message only: p50, p90, p99, p99.9, p99.99, max"},"compute_q_ns":{"type":"array","items":{"type":"integer"},"description":"final message only: p50, p99, max"}},"required":["k","cycles","deadline_misses","skipped","wake_latency_ns","compute_ns"]}"#;
-
-/// One cycle's timing as a `/timing/<agent>` message (the final one carries the quantiles).
-fn timing_json(s: &AgentOut) -> String {
-    let t = &s.timing;
-    let mut j = format!(
-        "{{\"k\":{},\"cycles\":{},\"deadline_misses\":{},\"skipped\":{},\"wake_latency_ns\":{},\"compute_ns\":{}",
-        s.k, t.cycles, t.deadline_misses, t.skipped, t.wake_latency_ns, t.compute_ns
-    );
-    if s.last != 0 {
-        let list = |v: &[u64]| {
-            v.iter()
-                .map(|x| x.to_string())
-                .collect::<Vec<_>>()
-                .join(",")
-        };
-        j.push_str(&format!(
-            ",\"wake_q_ns\":[{}],\"compute_q_ns\":[{}]",
-            list(&t.wake_q_ns),
-            list(&t.compute_q_ns)
-        ));
+/// One cycle's timing as the live view shows it and the MCAP's `/timing/<agent>` records it
+/// (the agent's final sample carries the quantiles).
+fn timing_frame(s: &AgentOut) -> TimingFrame {
+    let x = &s.timing;
+    let last = s.last != 0;
+    TimingFrame {
+        present: true,
+        k: s.k,
+        cycles: x.cycles,
+        deadline_misses: x.deadline_misses,
+        skipped: x.skipped,
+        wake_latency_ns: x.wake_latency_ns,
+        compute_ns: x.compute_ns,
+        wake_q_ns: last.then_some(x.wake_q_ns),
+        compute_q_ns: last.then_some(x.compute_q_ns),
     }
-    j.push('}');
-    j
 }
 
 impl Aggregate {
@@ -287,20 +288,7 @@ impl Aggregate {
             if let Some(live) = self.live.as_mut() {
                 live.agent(i, &sample);
                 if original[i].is_some() {
-                    let x = &s.timing;
-                    live.timing(
-                        i,
-                        t,
-                        &TimingFrame {
-                            present: true,
-                            k: s.k,
-                            cycles: x.cycles,
-                            deadline_misses: x.deadline_misses,
-                            skipped: x.skipped,
-                            wake_latency_ns: x.wake_latency_ns,
-                            compute_ns: x.compute_ns,
-                        },
-                    );
+                    live.timing(i, t, &timing_frame(s));
                 }
             }
             if let Some(rec) = self.mcap.as_mut() {
@@ -310,7 +298,8 @@ impl Aggregate {
                 }
                 // Timing only for cycles that ran (not for a held sample).
                 if let (Some(ch), Some(_)) = (self.timing.get(i), &original[i]) {
-                    rec.write_json(*ch, t, timing_json(s).as_bytes());
+                    coop_live::json::timing(&mut self.json, t, &timing_frame(s));
+                    rec.write_json(*ch, t, &self.json);
                 }
             }
             if original[i].is_none() {
@@ -342,18 +331,16 @@ impl Aggregate {
             }
             self.last[i] = Some(*s);
         }
-        if self.live.is_some() {
+        if self.live.is_some() || self.scene.is_some() {
             self.links(t, samples);
         }
         self.stats.end_step(complete);
     }
 
-    /// Every directed link's ledger so far, from its two ends' counters, to the live view (the
-    /// emulator's own counters, lost and in flight, come only at the end).
+    /// Every directed link's ledger so far, from its two ends' counters, to the live view and
+    /// the recording's `/link/<from>-<to>` (the emulator's own counters, lost and in flight,
+    /// come only at the end).
     fn links(&mut self, t: f64, samples: &[Option<AgentOut>]) {
-        let Some(live) = self.live.as_mut() else {
-            return;
-        };
         let counters = |agent: usize, e: usize| {
             samples[agent]
                 .as_ref()
@@ -367,26 +354,64 @@ impl Aggregate {
                 else {
                     continue;
                 };
-                live.link(
-                    2 * e + d,
-                    &LinkSample {
-                        t_s: t,
-                        sender: &sender,
-                        receiver: &receiver,
-                        link: None,
-                    },
-                );
+                let sample = LinkSample {
+                    t_s: t,
+                    sender: &sender,
+                    receiver: &receiver,
+                    link: None,
+                };
+                if let Some(live) = self.live.as_mut() {
+                    live.link(2 * e + d, &sample);
+                }
+                if let (Some(m), Some(scene)) = (self.mcap.as_mut(), self.scene.as_mut()) {
+                    scene.link(m, 2 * e + d, &sample);
+                }
             }
         }
     }
 
     /// Events in agent `i`'s new sample `s`: a stall (its loop woke far too late: the process
-    /// was stopped or starved), an end going silent or hearing packets again.
+    /// was stopped or starved), an end going silent or hearing packets again, its robot's
+    /// backend limiting its input (saturation) or braking on a stale command (watchdog).
     fn note_events(&mut self, i: usize, s: &AgentOut) {
-        let name = format!("agent {}", self.sc.agents[i].name);
         let before = self.last[i];
         let ts = self.sc.period_s;
         let mut new = Vec::new();
+        if s.limited_steps > before.map_or(0, |b| b.limited_steps) {
+            if self.limited_at[i].is_none() {
+                new.push((
+                    Level::Warning,
+                    s.t_s,
+                    format!(
+                        "input saturated: the robot's torque limits change the command ({} limited step(s) so far)",
+                        s.limited_steps
+                    ),
+                ));
+            }
+            self.limited_at[i] = Some(s.t_s);
+        } else if let Some(at) = self.limited_at[i] {
+            if s.t_s - at >= SATURATION_QUIET_S {
+                new.push((
+                    Level::Info,
+                    s.t_s,
+                    format!(
+                        "input within the robot's limits again ({} limited step(s) so far)",
+                        s.limited_steps
+                    ),
+                ));
+                self.limited_at[i] = None;
+            }
+        }
+        if s.watchdog_brakes > before.map_or(0, |b| b.watchdog_brakes) {
+            new.push((
+                Level::Warning,
+                s.t_s,
+                format!(
+                    "watchdog: the command went stale and the brakes hold the robot ({} time(s) so far)",
+                    s.watchdog_brakes
+                ),
+            ));
+        }
         if s.timing.stalls > before.map_or(0, |b| b.timing.stalls) {
             new.push((
                 Level::Warning,
@@ -421,28 +446,40 @@ impl Aggregate {
             }
         }
         for (level, t_s, what) in new {
-            if let (Some(m), Some(ch)) = (self.mcap.as_mut(), self.events_channel) {
-                let json = serde_json::json!({ "t": t_s, "process": name, "what": what });
-                m.write_json(ch, t_s, json.to_string().as_bytes());
-            }
-            let event = Event {
-                t_s,
-                level,
-                process: name.clone(),
-                what: what.clone(),
-            };
-            if let (Some(m), Some(scene)) = (self.mcap.as_mut(), self.scene.as_mut()) {
-                scene.event(m, &event);
-            }
-            if let Some(live) = self.live.as_mut() {
-                live.event(event);
-            }
-            self.events.push(super::launch::ProcessEvent {
-                t_s,
-                process: name.clone(),
-                what,
-            });
+            self.emit(i, level, t_s, what);
         }
+    }
+
+    /// Agent `i` stopped on an error: its [`FaultOut`].
+    fn fault(&mut self, i: usize, f: &FaultOut) {
+        self.emit(i, Level::Error, f.t_s, format!("stopped: {}", f.what()));
+    }
+
+    /// An event of agent `i` to every place events go: the MCAP's `/events` and `/log`, the
+    /// live view's `/log`, the run's report.
+    fn emit(&mut self, i: usize, level: Level, t_s: f64, what: String) {
+        let name = format!("agent {}", self.sc.agents[i].name);
+        if let (Some(m), Some(ch)) = (self.mcap.as_mut(), self.events_channel) {
+            let json = serde_json::json!({ "t": t_s, "process": name, "what": what });
+            m.write_json(ch, t_s, json.to_string().as_bytes());
+        }
+        let event = Event {
+            t_s,
+            level,
+            process: name.clone(),
+            what: what.clone(),
+        };
+        if let (Some(m), Some(scene)) = (self.mcap.as_mut(), self.scene.as_mut()) {
+            scene.event(m, &event);
+        }
+        if let Some(live) = self.live.as_mut() {
+            live.event(event);
+        }
+        self.events.push(super::launch::ProcessEvent {
+            t_s,
+            process: name,
+            what,
+        });
     }
 
     /// The summary after `steps_done` steps (the launcher adds the link ledger: it needs the
@@ -463,6 +500,24 @@ impl Aggregate {
             Vec::<LinkSummary>::new(),
             0.0,
         )
+    }
+}
+
+/// This host's agents' fault channels: why one stopped, and the answer that lets it exit.
+struct Faults(Vec<Option<(Receiver<FaultOut>, Sender<FaultSeen>)>>);
+
+impl Faults {
+    /// Logs every fault waiting and answers each.
+    fn poll(&self, agg: &mut Aggregate) -> Result<(), DeployError> {
+        for (i, f) in self.0.iter().enumerate() {
+            let Some((rx, seen)) = f else { continue };
+            while let Some(x) = rx.try_receive()? {
+                agg.fault(i, &x);
+                // Best effort: an agent gone meanwhile is no reason for the recorder to stop.
+                let _ = seen.send(FaultSeen { k: x.k });
+            }
+        }
+        Ok(())
     }
 }
 
@@ -537,6 +592,19 @@ pub fn run(
             false => Ok(None),
         })
         .collect::<Result<_, _>>()?;
+    let faults = Faults(
+        sc.agents
+            .iter()
+            .enumerate()
+            .map(|(i, a)| match ctl.is_here(i) {
+                true => Ok(Some((
+                    ctl.services.fault_receiver(&node_t, &a.name)?,
+                    ctl.services.fault_seen_sender(&node_t, &a.name)?,
+                ))),
+                false => Ok(None),
+            })
+            .collect::<Result<_, DeployError>>()?,
+    );
     let names: Vec<String> = sc.agents.iter().map(|a| a.name.clone()).collect();
     let mut recorder = match &mcap {
         Some(p) => Some(McapRecorder::create(p)?),
@@ -579,9 +647,9 @@ pub fn run(
             events_channel = Some(r.add_json_channel("/events", "coop.RunEvent", EVENT_SCHEMA)?);
             for a in &sc.agents {
                 timing.push(r.add_json_channel(
-                    &format!("/timing/{}", a.name),
-                    "coop.AgentTiming",
-                    TIMING_SCHEMA,
+                    &topics::timing(&a.name),
+                    topics::TIMING_SCHEMA_NAME,
+                    topics::TIMING_SCHEMA,
                 )?);
             }
         }
@@ -603,6 +671,8 @@ pub fn run(
         events_channel,
         scene,
         live,
+        json: Vec::with_capacity(512),
+        limited_at: vec![None; sc.agents.len()],
         sc: sc.clone(),
     };
     if let (Some(x), Mode::LockStep) = (&across, ctl.mode) {
@@ -635,9 +705,10 @@ pub fn run(
     let mut max_k = 0;
     loop {
         let tick = match ctl.mode {
-            Mode::LockStep => Some(port.next_tick()?),
+            Mode::LockStep => Some(port.next_tick_polling(|| faults.poll(&mut agg))?),
             Mode::RealTime => {
                 port.waiter.wait(Duration::from_millis(10))?;
+                faults.poll(&mut agg)?;
                 port.try_tick()?
             }
         };
@@ -649,6 +720,7 @@ pub fn run(
                 port.ack(Phase::Record, k)?;
             }
             Some((Phase::Finish, _)) | Some((Phase::Stop, _)) => {
+                faults.poll(&mut agg)?;
                 drain(&mut rounds, None)?;
                 // Across hosts the other hosts' final samples may still be on their way.
                 if let Some(x) = across.as_mut() {

@@ -224,6 +224,23 @@ pub struct PandaVariant {
     pub reflected_inertia: bool,
 }
 
+impl PandaVariant {
+    /// The variant of a `model = "panda"` agent; `None` for every other model.
+    pub fn of(model: &ModelSpec) -> Option<PandaVariant> {
+        match *model {
+            ModelSpec::Panda {
+                gaz,
+                reflected_inertia,
+                ..
+            } => Some(PandaVariant {
+                gaz,
+                reflected_inertia,
+            }),
+            _ => None,
+        }
+    }
+}
+
 /// The Panda, placed at `base` in the cooperative plane, with the Section-7 flange-height
 /// potential as V_s (IDA-PBC) or as Theorem 4's subtask V_p (r-PBC). The model is the one the FCI
 /// emulator simulates (URDF inertials with the hand), or Gaz et al.'s identified arm; with
@@ -236,16 +253,7 @@ pub fn panda(
     finish: impl Finish<7, PlacedPanda>,
 ) -> Box<dyn Agent> {
     let (method, guard) = (scenario.method, &scenario.guard);
-    let rigid = if variant.gaz {
-        PandaModel::gaz_identified()
-    } else {
-        coop_hal::franka::emulator::panda_model().expect("the built-in Panda URDF parses")
-    };
-    let inner = if variant.reflected_inertia {
-        rigid.with_reflected_inertia(FRANKA_REFLECTED_INERTIA)
-    } else {
-        rigid
-    };
+    let inner = panda_model(variant);
     let held = |h: Option<(f64, f64)>| {
         h.map(|(k, z_ref)| HeldHeight {
             model: inner.clone(),
@@ -270,6 +278,22 @@ pub fn panda(
             let law = rpbc_law(r, guard, held(r.height));
             finish.finish(model, law)
         }
+    }
+}
+
+/// The Panda model a scenario asks for: the one the FCI emulator simulates (URDF inertials with
+/// the hand) or Gaz et al.'s identified arm, with the drives' reflected inertia if asked. Also
+/// what the live view draws the arm's links with.
+pub fn panda_model(variant: PandaVariant) -> PandaModel {
+    let rigid = if variant.gaz {
+        PandaModel::gaz_identified()
+    } else {
+        coop_hal::franka::emulator::panda_model().expect("the built-in Panda URDF parses")
+    };
+    if variant.reflected_inertia {
+        rigid.with_reflected_inertia(FRANKA_REFLECTED_INERTIA)
+    } else {
+        rigid
     }
 }
 
