@@ -42,12 +42,15 @@ pub struct Sample {
 /// Which slots hold a sample is a bit mask, so that a step reads only the occupied slots (one
 /// or two at depth 0) and never the whole queue: at many agents the queue's 16 slots were most
 /// of the memory an edge side touched per step. The free slot taken is the lowest, as before.
+/// The slots are boxed: at 1.1 KB they were three quarters of an r-PBC edge side, and inline
+/// they made every edge end (the IDA-PBC ones too, sized for the larger variant) that large,
+/// so a step over many ends touched each on a page of its own.
 #[derive(Clone, Debug)]
 pub struct Playout {
     depth: u32,
     /// Bit `i` set: `slots[i]` holds a queued sample.
     occupied: u32,
-    slots: [Sample; SLOTS],
+    slots: Box<[Sample; SLOTS]>,
     last_seq: Option<u64>,
 }
 
@@ -71,12 +74,14 @@ impl Playout {
         Self {
             depth: depth.min(MAX_PLAYOUT_DEPTH),
             occupied: 0,
-            slots: [Sample {
-                seq: 0,
-                t_send_s: 0.0,
-                wave: [0.0; MAX_DIM],
-                energy_sent_j: 0.0,
-            }; SLOTS],
+            slots: Box::new(
+                [Sample {
+                    seq: 0,
+                    t_send_s: 0.0,
+                    wave: [0.0; MAX_DIM],
+                    energy_sent_j: 0.0,
+                }; SLOTS],
+            ),
             last_seq: None,
         }
     }
