@@ -61,56 +61,56 @@ enum Fault {
     Command(agent::AgentFault),
 }
 
-/// One end's network state as the simulator keeps it.
-struct Port {
-    /// The link carrying packets towards this end: `links[e][1 - slot]`.
-    inbound: Link,
-    /// The other end of the edge: its node and its index in that node's ends.
-    peer: usize,
-    peer_end: usize,
-}
-
-/// What the simulator keeps per node besides the node: its ends' inbound links (in the node's
-/// end order), what its ends did at their last step, its `z` at this step's measurement (for
-/// the edge statistics), and how its pass failed.
-struct NodeRun {
-    ports: Vec<Port>,
+/// Every edge end's network state, in flat arrays indexed by end: node `i`'s ends are
+/// `first[i] .. first[i + 1]`, in the node's end order, so a pass over the nodes walks each
+/// array once from start to end (at many agents one heap block per node's ends and links was a
+/// cache miss per block).
+struct Ends {
+    /// Index of each node's first end; `first[nodes]` is the number of ends.
+    first: Vec<usize>,
+    /// The link carrying packets towards each end: `links[e][1 - slot]`.
+    inbound: Vec<Link>,
+    /// The other end of each end's edge.
+    peer: Vec<usize>,
+    /// What each end did at its last step.
     ticks: Vec<EndTick>,
-    z: crate::agent::V2,
-    fault: Option<Fault>,
+    /// Per edge, its ends: `edge[e][slot]`.
+    edge: Vec<[usize; 2]>,
 }
 
-/// Moves each directed link to the node it delivers to. Returns the nodes' runs and, per edge,
-/// where its ends are: `edge_ports[e][slot] = (node, index in its ends)`.
-fn node_runs(nodes: &[Node], links: Vec<[Link; 2]>) -> (Vec<NodeRun>, Vec<[(usize, usize); 2]>) {
-    let mut edge_ports = vec![[(usize::MAX, usize::MAX); 2]; links.len()];
-    for (i, n) in nodes.iter().enumerate() {
-        for (j, end) in n.ends.iter().enumerate() {
-            edge_ports[end.edge][end.slot] = (i, j);
+impl Ends {
+    /// Numbers the nodes' ends and moves each directed link to the end it delivers to.
+    fn new(nodes: &[Node], links: Vec<[Link; 2]>) -> Self {
+        let mut first = Vec::with_capacity(nodes.len() + 1);
+        first.push(0);
+        for n in nodes {
+            first.push(first.last().copied().unwrap_or(0) + n.ends.len());
+        }
+        let mut edge = vec![[usize::MAX; 2]; links.len()];
+        for (n, &x0) in nodes.iter().zip(first.iter()) {
+            for (j, end) in n.ends.iter().enumerate() {
+                edge[end.edge][end.slot] = x0 + j;
+            }
+        }
+        let mut links: Vec<[Option<Link>; 2]> =
+            links.into_iter().map(|[a, b]| [Some(a), Some(b)]).collect();
+        let ends = nodes.iter().flat_map(|n| n.ends.iter());
+        let (inbound, peer) = ends
+            .map(|end| {
+                let link = links[end.edge][1 - end.slot]
+                    .take()
+                    .expect("one inbound link per edge end");
+                (link, edge[end.edge][1 - end.slot])
+            })
+            .unzip();
+        Self {
+            ticks: vec![EndTick::default(); first[nodes.len()]],
+            first,
+            inbound,
+            peer,
+            edge,
         }
     }
-    let mut links: Vec<[Option<Link>; 2]> =
-        links.into_iter().map(|[a, b]| [Some(a), Some(b)]).collect();
-    let runs = nodes
-        .iter()
-        .map(|n| NodeRun {
-            ports: n
-                .ends
-                .iter()
-                .map(|end| Port {
-                    inbound: links[end.edge][1 - end.slot]
-                        .take()
-                        .expect("one inbound link per edge end"),
-                    peer: end.peer,
-                    peer_end: edge_ports[end.edge][1 - end.slot].1,
-                })
-                .collect(),
-            ticks: vec![EndTick::default(); n.ends.len()],
-            z: n.agent.z(),
-            fault: None,
-        })
-        .collect();
-    (runs, edge_ports)
 }
 
 /// One control step of one node ([`run`]).
@@ -118,44 +118,144 @@ struct Pass<'a> {
     k: u64,
     t_s: f64,
     ts: f64,
-    /// What every node's ends sent at the previous step.
-    sent_before: &'a [Vec<Option<WavePacket>>],
+    /// What every end sent at the previous step, by end.
+    sent_before: &'a [Option<WavePacket>],
+}
+
+/// One node's share of the flat per-end arrays ([`Ends`]) for one pass: its ends' slices.
+struct NodeEnds<'s> {
+    inbound: &'s mut [Link],
+    peer: &'s [usize],
+    ticks: &'s mut [EndTick],
+    /// What its ends send at this step.
+    out: &'s mut [Option<WavePacket>],
 }
 
 impl Pass<'_> {
-    fn node(&self, node: &mut Node, run: &mut NodeRun, out: &mut [Option<WavePacket>]) {
+    /// One node's step; `z` gets its `z` at this step's measurement (for the edge statistics)
+    /// and `fault` how its pass failed. Returns whether it failed.
+    fn node(
+        &self,
+        node: &mut Node,
+        z: &mut crate::agent::V2,
+        fault: &mut Option<Fault>,
+        ends: NodeEnds<'_>,
+    ) -> bool {
         let (k, t) = (self.k, self.t_s);
-        run.fault = None;
-        out.fill(None);
+        *fault = None;
+        ends.out.fill(None);
         if k > 0 {
             // What the peers sent at step k - 1 enters the links at its send time, after the
             // links delivered at k - 1 (as an agent process sends after it received).
             let t_before = (k - 1) as f64 * self.ts;
-            for port in run.ports.iter_mut() {
-                if let Some(p) = &self.sent_before[port.peer][port.peer_end] {
-                    port.inbound.send(p, t_before);
+            for (link, &peer) in ends.inbound.iter_mut().zip(ends.peer) {
+                if let Some(p) = &self.sent_before[peer] {
+                    link.send(p, t_before);
                 }
             }
             node.agent.advance(self.ts);
         }
-        if let Err(fault) = node.measure(k) {
-            run.fault = Some(Fault::Measure(fault));
-            return;
+        if let Err(f) = node.measure(k) {
+            *fault = Some(Fault::Measure(f));
+            return true;
         }
-        run.z = node.agent.z();
-        for (port, end) in run.ports.iter_mut().zip(node.ends.iter_mut()) {
-            port.inbound.deliver_due(t, |p| end.receive(p));
+        *z = node.agent.z();
+        for (link, end) in ends.inbound.iter_mut().zip(node.ends.iter_mut()) {
+            link.deliver_due(t, |p| end.receive(p));
         }
         let mut j = 0;
-        let ticks = &mut run.ticks;
+        let (ticks, out) = (ends.ticks, ends.out);
         node.exchange(k, t, |_, tick, packet| {
             ticks[j] = *tick;
             out[j] = packet.copied();
             j += 1;
         });
-        if let Err(fault) = node.command(k, t) {
-            run.fault = Some(Fault::Command(fault));
+        if let Err(f) = node.command(k, t) {
+            *fault = Some(Fault::Command(f));
+            return true;
         }
+        false
+    }
+}
+
+/// A run of consecutive nodes with their slices of the per-node and per-end arrays: a pass
+/// takes a block node by node, or splits it in two halves on two threads (each node writes
+/// only its own slices, so the split changes no operation).
+struct Block<'s> {
+    nodes: &'s mut [Node],
+    z: &'s mut [crate::agent::V2],
+    faults: &'s mut [Option<Fault>],
+    /// `first[i] - first[0]`: node i's first end in the slices below; one more than `nodes`.
+    first: &'s [usize],
+    inbound: &'s mut [Link],
+    peer: &'s [usize],
+    ticks: &'s mut [EndTick],
+    sent: &'s mut [Option<WavePacket>],
+}
+
+impl Block<'_> {
+    /// Steps every node of the block; on the current rayon pool when `parallel`, in tasks of at
+    /// most [`AGENTS_PER_TASK`] nodes. Returns whether a node failed.
+    fn pass(self, pass: &Pass<'_>, parallel: bool) -> bool {
+        let n = self.nodes.len();
+        if parallel && n > AGENTS_PER_TASK {
+            let (left, right) = self.split(n / 2);
+            let (a, b) = rayon::join(|| left.pass(pass, true), || right.pass(pass, true));
+            return a | b;
+        }
+        let x0 = self.first[0];
+        let mut failed = false;
+        for (i, ((node, z), fault)) in self
+            .nodes
+            .iter_mut()
+            .zip(self.z.iter_mut())
+            .zip(self.faults.iter_mut())
+            .enumerate()
+        {
+            let ends = self.first[i] - x0..self.first[i + 1] - x0;
+            let ends = NodeEnds {
+                inbound: &mut self.inbound[ends.clone()],
+                peer: &self.peer[ends.clone()],
+                ticks: &mut self.ticks[ends.clone()],
+                out: &mut self.sent[ends],
+            };
+            failed |= pass.node(node, z, fault, ends);
+        }
+        failed
+    }
+
+    /// The first `m` nodes and the rest.
+    fn split(self, m: usize) -> (Self, Self) {
+        let x = self.first[m] - self.first[0];
+        let (nodes, nodes_r) = self.nodes.split_at_mut(m);
+        let (z, z_r) = self.z.split_at_mut(m);
+        let (faults, faults_r) = self.faults.split_at_mut(m);
+        let (inbound, inbound_r) = self.inbound.split_at_mut(x);
+        let (peer, peer_r) = self.peer.split_at(x);
+        let (ticks, ticks_r) = self.ticks.split_at_mut(x);
+        let (sent, sent_r) = self.sent.split_at_mut(x);
+        (
+            Block {
+                nodes,
+                z,
+                faults,
+                first: &self.first[..=m],
+                inbound,
+                peer,
+                ticks,
+                sent,
+            },
+            Block {
+                nodes: nodes_r,
+                z: z_r,
+                faults: faults_r,
+                first: &self.first[m..],
+                inbound: inbound_r,
+                peer: peer_r,
+                ticks: ticks_r,
+                sent: sent_r,
+            },
+        )
     }
 }
 
@@ -256,28 +356,27 @@ fn end_counters(nodes: &[Node], agent: usize, e: usize) -> Option<coop_network::
 }
 
 /// Every directed link's [`LinkSample`] at step time `t`, to the observers. Link `2 e + d` of
-/// edge e is the inbound link of the end at `edge_ports[e][1 - d]`.
+/// edge e is the inbound link of the end in slot `1 - d`.
 fn link_samples(
     scenario: &Scenario,
     nodes: &[Node],
-    runs: &[NodeRun],
-    edge_ports: &[[(usize, usize); 2]],
+    ends: &Ends,
     t: f64,
     observers: &mut [&mut dyn RunObserver],
 ) {
     let end = |agent: usize, e: usize| end_counters(nodes, agent, e);
     for (e, spec) in scenario.edges.iter().enumerate() {
-        let ends = [spec.a, spec.b];
+        let agents = [spec.a, spec.b];
         for d in 0..2 {
-            let (Some(sender), Some(receiver)) = (end(ends[d], e), end(ends[1 - d], e)) else {
+            let (Some(sender), Some(receiver)) = (end(agents[d], e), end(agents[1 - d], e))
+            else {
                 continue;
             };
-            let (i, j) = edge_ports[e][1 - d];
             let sample = LinkSample {
                 t_s: t,
                 sender: &sender,
                 receiver: &receiver,
-                link: Some(runs[i].ports[j].inbound.stats()),
+                link: Some(ends.inbound[ends.edge[e][1 - d]].stats()),
             };
             for o in observers.iter_mut() {
                 o.link(2 * e + d, &sample);
@@ -292,8 +391,11 @@ struct Stepping<'a> {
     steps: u64,
     ts: f64,
     nodes: &'a mut [Node],
-    runs: &'a mut [NodeRun],
-    edge_ports: &'a [[(usize, usize); 2]],
+    ends: &'a mut Ends,
+    /// Each node's `z` at this step's measurement.
+    z: &'a mut [crate::agent::V2],
+    /// How each node's pass failed at this step.
+    faults: &'a mut [Option<Fault>],
     stats: &'a mut RunStats,
     pool: Option<&'a rayon::ThreadPool>,
     /// Some observer wants [`LinkSample`]s.
@@ -301,17 +403,32 @@ struct Stepping<'a> {
 }
 
 impl Stepping<'_> {
+    /// One pass over every node at step `k`, writing what the ends send into `sent`; returns
+    /// whether a node failed.
+    fn pass(&mut self, pass: &Pass<'_>, sent: &mut [Option<WavePacket>]) -> bool {
+        let block = Block {
+            nodes: &mut *self.nodes,
+            z: &mut *self.z,
+            faults: &mut *self.faults,
+            first: &self.ends.first,
+            inbound: &mut self.ends.inbound,
+            peer: &self.ends.peer,
+            ticks: &mut self.ends.ticks,
+            sent,
+        };
+        match self.pool {
+            Some(pool) => pool.install(|| block.pass(pass, true)),
+            None => block.pass(pass, false),
+        }
+    }
+
     /// Steps `0 ..= steps`; returns the agent that stopped the run, at which step, and its fault.
     fn run(
         &mut self,
         observers: &mut [&mut dyn RunObserver],
     ) -> Option<(usize, u64, agent::AgentFault)> {
-        // The packets each node's ends sent at this pass and at the previous one (per node, per end).
-        let mut sent: Vec<Vec<Option<WavePacket>>> = self
-            .nodes
-            .iter()
-            .map(|n| vec![None; n.ends.len()])
-            .collect();
+        // The packets each end sent at this pass and at the previous one (by end).
+        let mut sent: Vec<Option<WavePacket>> = vec![None; self.ends.peer.len()];
         let mut sent_before = sent.clone();
         // The agent that stopped the run, at which step, and its fault: the loop ends there and
         // the summary of the steps run is still made (names are cloned only then: the loop
@@ -329,34 +446,15 @@ impl Stepping<'_> {
                 ts: self.ts,
                 sent_before: &sent_before,
             };
-            match self.pool {
-                Some(pool) => pool.install(|| {
-                    use rayon::prelude::*;
-                    self.nodes
-                        .par_iter_mut()
-                        .zip(self.runs.par_iter_mut())
-                        .zip(sent.par_iter_mut())
-                        .with_min_len(AGENTS_PER_TASK)
-                        .for_each(|((node, run), out)| pass.node(node, run, out));
-                }),
-                None => {
-                    for ((node, run), out) in self
-                        .nodes
-                        .iter_mut()
-                        .zip(self.runs.iter_mut())
-                        .zip(sent.iter_mut())
-                    {
-                        pass.node(node, run, out);
-                    }
-                }
-            }
+            let failed = self.pass(&pass, &mut sent);
             // A failed measurement stops the run before anything of the step is counted.
-            if let Some(i) = self
-                .runs
-                .iter()
-                .position(|r| matches!(r.fault, Some(Fault::Measure(_))))
-            {
-                if let Some(Fault::Measure(fault)) = self.runs[i].fault.take() {
+            let measure_failed = || {
+                self.faults
+                    .iter()
+                    .position(|f| matches!(f, Some(Fault::Measure(_))))
+            };
+            if let Some(i) = failed.then(measure_failed).flatten() {
+                if let Some(Fault::Measure(fault)) = self.faults[i].take() {
                     stop = Some((i, k, fault));
                 }
                 send_last = false;
@@ -364,10 +462,10 @@ impl Stepping<'_> {
             }
             self.stats.begin_step();
             for (e, spec) in self.scenario.edges.iter().enumerate() {
-                let [(ia, ja), (ib, jb)] = self.edge_ports[e];
-                let (ta, tb) = (&self.runs[ia].ticks[ja], &self.runs[ib].ticks[jb]);
+                let [xa, xb] = self.ends.edge[e];
+                let (ta, tb) = (&self.ends.ticks[xa], &self.ends.ticks[xb]);
                 let end = |agent: usize, tick: &EndTick| EndSample {
-                    z: self.runs[agent].z,
+                    z: self.z[agent],
                     energy_in_j: tick.energy_in_j,
                 };
                 let (ledger_j, err) = self.stats.edge(e, k, t, &end(spec.a, ta), &end(spec.b, tb));
@@ -385,15 +483,17 @@ impl Stepping<'_> {
                 }
             }
             for (i, n) in self.nodes.iter().enumerate() {
-                if let Some(Fault::Command(fault)) = self.runs[i].fault.take() {
-                    stop = Some((i, k, fault));
-                    break 'steps;
+                if failed {
+                    if let Some(Fault::Command(fault)) = self.faults[i].take() {
+                        stop = Some((i, k, fault));
+                        break 'steps;
+                    }
                 }
                 let s = n.agent.signals();
                 self.stats.agent(
                     i,
                     &AgentStep {
-                        z: self.runs[i].z,
+                        z: self.z[i],
                         tau: &s.tau[..s.m],
                         singular: s.singular,
                         storage_j: s.storage_j,
@@ -420,14 +520,7 @@ impl Stepping<'_> {
                 }
             }
             if self.want_links {
-                link_samples(
-                    self.scenario,
-                    self.nodes,
-                    self.runs,
-                    self.edge_ports,
-                    t,
-                    observers,
-                );
+                link_samples(self.scenario, self.nodes, self.ends, t, observers);
             }
             self.stats.end_step(true);
             if k == self.steps {
@@ -438,11 +531,9 @@ impl Stepping<'_> {
         if send_last {
             let k_last = stop.as_ref().map_or(self.steps, |(_, k, _)| *k);
             let t_last = k_last as f64 * self.ts;
-            for run in self.runs.iter_mut() {
-                for port in run.ports.iter_mut() {
-                    if let Some(p) = &sent[port.peer][port.peer_end] {
-                        port.inbound.send(p, t_last);
-                    }
+            for (link, &peer) in self.ends.inbound.iter_mut().zip(&self.ends.peer) {
+                if let Some(p) = &sent[peer] {
+                    link.send(p, t_last);
                 }
             }
         }
@@ -485,7 +576,9 @@ pub fn run(
     drop(incident);
     // links[e] = [a -> b, b -> a]; the canonical "no delay" is one control period.
     let links = links(scenario)?;
-    let (mut runs, edge_ports) = node_runs(&nodes, links);
+    let mut ends = Ends::new(&nodes, links);
+    let mut z: Vec<crate::agent::V2> = nodes.iter().map(|n| n.agent.z()).collect();
+    let mut faults: Vec<Option<Fault>> = nodes.iter().map(|_| None).collect();
     let mut stats = RunStats::new(scenario)?;
     let meta = meta(scenario);
     for o in observers.iter_mut() {
@@ -506,8 +599,9 @@ pub fn run(
         steps,
         ts,
         nodes: &mut nodes,
-        runs: &mut runs,
-        edge_ports: &edge_ports,
+        ends: &mut ends,
+        z: &mut z,
+        faults: &mut faults,
         stats: &mut stats,
         pool: pool.as_ref(),
         want_links: observers.iter().any(|o| o.wants_links()),
@@ -525,10 +619,7 @@ pub fn run(
     // links[e][d] carries packets towards slot 1 - d: it is that end's inbound link.
     let link_ledger = summary::link_ledger(
         scenario,
-        |e, d| {
-            let (i, j) = edge_ports[e][1 - d];
-            *runs[i].ports[j].inbound.stats()
-        },
+        |e, d| *ends.inbound[ends.edge[e][1 - d]].stats(),
         end,
     );
     // A stopped run ran steps 0 .. k - 1 whole (step k's commands were not all applied).
