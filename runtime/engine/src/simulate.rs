@@ -113,6 +113,34 @@ impl Ends {
     }
 }
 
+/// What the bookkeeping ([`RunStats::agent`]) takes from one agent after its command, copied in
+/// the pass while the agent is in cache: at many agents, reading it from the agents after the
+/// pass was a cache miss per agent.
+#[derive(Clone, Copy, Debug, Default)]
+struct AgentTick {
+    /// The input tau (first `m` entries; N m or N).
+    tau: [f64; agent::MAX_N],
+    m: usize,
+    singular: bool,
+    /// The law's storage this step (J).
+    storage_j: f64,
+    /// The leader potential this step (J).
+    leader_potential_j: f64,
+}
+
+impl AgentTick {
+    fn of(node: &Node) -> Self {
+        let s = node.agent.signals();
+        Self {
+            tau: s.tau,
+            m: s.m,
+            singular: s.singular,
+            storage_j: s.storage_j,
+            leader_potential_j: node.leader_potential_j,
+        }
+    }
+}
+
 /// One control step of one node ([`run`]).
 struct Pass<'a> {
     k: u64,
@@ -132,12 +160,14 @@ struct NodeEnds<'s> {
 }
 
 impl Pass<'_> {
-    /// One node's step; `z` gets its `z` at this step's measurement (for the edge statistics)
-    /// and `fault` how its pass failed. Returns whether it failed.
+    /// One node's step; `z` gets its `z` at this step's measurement (for the edge statistics),
+    /// `tick` what the bookkeeping takes from it after its command, and `fault` how its pass
+    /// failed. Returns whether it failed.
     fn node(
         &self,
         node: &mut Node,
         z: &mut crate::agent::V2,
+        tick: &mut AgentTick,
         fault: &mut Option<Fault>,
         ends: NodeEnds<'_>,
     ) -> bool {
@@ -174,6 +204,7 @@ impl Pass<'_> {
             *fault = Some(Fault::Command(f));
             return true;
         }
+        *tick = AgentTick::of(node);
         false
     }
 }
@@ -184,6 +215,7 @@ impl Pass<'_> {
 struct Block<'s> {
     nodes: &'s mut [Node],
     z: &'s mut [crate::agent::V2],
+    agent_ticks: &'s mut [AgentTick],
     faults: &'s mut [Option<Fault>],
     /// `first[i] - first[0]`: node i's first end in the slices below; one more than `nodes`.
     first: &'s [usize],
@@ -205,10 +237,11 @@ impl Block<'_> {
         }
         let x0 = self.first[0];
         let mut failed = false;
-        for (i, ((node, z), fault)) in self
+        for (i, (((node, z), tick), fault)) in self
             .nodes
             .iter_mut()
             .zip(self.z.iter_mut())
+            .zip(self.agent_ticks.iter_mut())
             .zip(self.faults.iter_mut())
             .enumerate()
         {
@@ -219,7 +252,7 @@ impl Block<'_> {
                 ticks: &mut self.ticks[ends.clone()],
                 out: &mut self.sent[ends],
             };
-            failed |= pass.node(node, z, fault, ends);
+            failed |= pass.node(node, z, tick, fault, ends);
         }
         failed
     }
@@ -229,6 +262,7 @@ impl Block<'_> {
         let x = self.first[m] - self.first[0];
         let (nodes, nodes_r) = self.nodes.split_at_mut(m);
         let (z, z_r) = self.z.split_at_mut(m);
+        let (agent_ticks, agent_ticks_r) = self.agent_ticks.split_at_mut(m);
         let (faults, faults_r) = self.faults.split_at_mut(m);
         let (inbound, inbound_r) = self.inbound.split_at_mut(x);
         let (peer, peer_r) = self.peer.split_at(x);
@@ -238,6 +272,7 @@ impl Block<'_> {
             Block {
                 nodes,
                 z,
+                agent_ticks,
                 faults,
                 first: &self.first[..=m],
                 inbound,
@@ -248,6 +283,7 @@ impl Block<'_> {
             Block {
                 nodes: nodes_r,
                 z: z_r,
+                agent_ticks: agent_ticks_r,
                 faults: faults_r,
                 first: &self.first[m..],
                 inbound: inbound_r,
@@ -394,6 +430,8 @@ struct Stepping<'a> {
     ends: &'a mut Ends,
     /// Each node's `z` at this step's measurement.
     z: &'a mut [crate::agent::V2],
+    /// What the bookkeeping takes from each agent at this step.
+    agent_ticks: &'a mut [AgentTick],
     /// How each node's pass failed at this step.
     faults: &'a mut [Option<Fault>],
     stats: &'a mut RunStats,
@@ -409,6 +447,7 @@ impl Stepping<'_> {
         let block = Block {
             nodes: &mut *self.nodes,
             z: &mut *self.z,
+            agent_ticks: &mut *self.agent_ticks,
             faults: &mut *self.faults,
             first: &self.ends.first,
             inbound: &mut self.ends.inbound,
@@ -489,18 +528,22 @@ impl Stepping<'_> {
                         break 'steps;
                     }
                 }
-                let s = n.agent.signals();
+                let a = &self.agent_ticks[i];
                 self.stats.agent(
                     i,
                     &AgentStep {
                         z: self.z[i],
-                        tau: &s.tau[..s.m],
-                        singular: s.singular,
-                        storage_j: s.storage_j,
-                        leader_potential_j: n.leader_potential_j,
+                        tau: &a.tau[..a.m],
+                        singular: a.singular,
+                        storage_j: a.storage_j,
+                        leader_potential_j: a.leader_potential_j,
                     },
                     false,
                 );
+                if observers.is_empty() {
+                    continue;
+                }
+                let s = n.agent.signals();
                 let sample = AgentSample {
                     t_s: t,
                     q: &s.q[..s.n],
@@ -578,6 +621,7 @@ pub fn run(
     let links = links(scenario)?;
     let mut ends = Ends::new(&nodes, links);
     let mut z: Vec<crate::agent::V2> = nodes.iter().map(|n| n.agent.z()).collect();
+    let mut agent_ticks: Vec<AgentTick> = vec![AgentTick::default(); nodes.len()];
     let mut faults: Vec<Option<Fault>> = nodes.iter().map(|_| None).collect();
     let mut stats = RunStats::new(scenario)?;
     let meta = meta(scenario);
@@ -601,6 +645,7 @@ pub fn run(
         nodes: &mut nodes,
         ends: &mut ends,
         z: &mut z,
+        agent_ticks: &mut agent_ticks,
         faults: &mut faults,
         stats: &mut stats,
         pool: pool.as_ref(),
