@@ -69,6 +69,7 @@ pub mod link;
 pub mod loss;
 pub mod packet;
 pub mod playout;
+pub mod prefetch;
 pub mod reconstruction;
 pub mod rpbc_edge;
 pub mod scaled_loop;

@@ -243,6 +243,17 @@ impl Link {
         &self.stats
     }
 
+    /// Hints that this link will be used soon ([`crate::prefetch`]): its fields and the first
+    /// slots of its in-flight heap, where a link of constant delay keeps its one or two packets.
+    pub fn prefetch(&self) {
+        crate::prefetch::prefetch(self, usize::MAX);
+        let slots = self.in_flight.capacity().min(2);
+        crate::prefetch::prefetch_range(
+            self.in_flight.as_slice().as_ptr().cast::<u8>(),
+            slots * Self::SLOT_BYTES,
+        );
+    }
+
     /// Packets in flight now.
     pub fn in_flight(&self) -> usize {
         self.in_flight.len()

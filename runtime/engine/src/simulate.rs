@@ -15,6 +15,7 @@ use crate::observe::{
 };
 use crate::stats::{AgentEnd, AgentStep, EndSample, RunStats};
 use crate::summary::{self, RunStop, Summary};
+use coop_network::prefetch::prefetch;
 use coop_network::Link;
 use coop_network::WavePacket;
 use coop_scenario::Scenario;
@@ -209,6 +210,15 @@ impl Pass<'_> {
     }
 }
 
+/// Nodes ahead of the one stepping whose blocks (agent, ends, inbound links) a pass asks the CPU
+/// to load ([`prefetch`]): far enough for a miss to memory (about 0.1-0.2 us) to finish while
+/// one node steps (about 0.5 us), near enough that the lines are still in cache when used.
+const PREFETCH_AHEAD: usize = 2;
+
+/// Most of an agent a pass prefetches (B): a simulated agent (law, model, plant, signals) is a
+/// few hundred bytes to a few kilobytes.
+const PREFETCH_AGENT_BYTES: usize = 4096;
+
 /// A run of consecutive nodes with their slices of the per-node and per-end arrays: a pass
 /// takes a block node by node, or splits it in two halves on two threads (each node writes
 /// only its own slices, so the split changes no operation).
@@ -237,14 +247,18 @@ impl Block<'_> {
         }
         let x0 = self.first[0];
         let mut failed = false;
-        for (i, (((node, z), tick), fault)) in self
-            .nodes
-            .iter_mut()
-            .zip(self.z.iter_mut())
-            .zip(self.agent_ticks.iter_mut())
-            .zip(self.faults.iter_mut())
-            .enumerate()
-        {
+        for i in 0..n {
+            if i + PREFETCH_AHEAD < n {
+                let ahead = i + PREFETCH_AHEAD;
+                let next = &self.nodes[ahead];
+                prefetch(&*next.agent, PREFETCH_AGENT_BYTES);
+                prefetch(&next.ends[..], usize::MAX);
+                for link in &self.inbound[self.first[ahead] - x0..self.first[ahead + 1] - x0] {
+                    link.prefetch();
+                }
+            }
+            let (node, z) = (&mut self.nodes[i], &mut self.z[i]);
+            let (tick, fault) = (&mut self.agent_ticks[i], &mut self.faults[i]);
             let ends = self.first[i] - x0..self.first[i + 1] - x0;
             let ends = NodeEnds {
                 inbound: &mut self.inbound[ends.clone()],
