@@ -64,6 +64,7 @@ pub mod delay_gain;
 pub mod fixed_playout;
 pub mod graph;
 pub mod ida_edge;
+mod in_flight;
 pub mod ledger;
 pub mod link;
 pub mod loss;

@@ -1,16 +1,15 @@
 //! One directed in-process link: delay, loss, reordering and duplication applied to packets, with an
-//! in-flight heap bounded by the link's capacity. The heap grows with the packets actually in
+//! in-flight queue bounded by the link's capacity: inline while packets leave in the order they
+//! came, else a heap (`in_flight.rs`). The heap grows with the packets actually in
 //! flight (a link of one period's delay holds one or two, not its capacity's worth), so once a
 //! link has held its most packets nothing more is allocated; the generator of the loss,
 //! reordering and duplication draws exists only on a link that draws.
-
-use std::cmp::Ordering;
-use std::collections::BinaryHeap;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::delay::DelayModel;
+use crate::in_flight::{InFlight, InFlightQueue};
 use crate::loss::LossModel;
 use crate::packet::{PayloadKind, WavePacket};
 
@@ -71,36 +70,6 @@ impl LinkStats {
     }
 }
 
-#[derive(Clone, Copy, Debug)]
-struct InFlight {
-    due_s: f64,
-    order: u64,
-    energy_j: f64,
-    copy: bool,
-    packet: WavePacket,
-}
-
-impl PartialEq for InFlight {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
-    }
-}
-impl Eq for InFlight {}
-impl PartialOrd for InFlight {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-impl Ord for InFlight {
-    // Reversed: BinaryHeap is a max-heap, we want the earliest due (then the first sent) on top.
-    fn cmp(&self, other: &Self) -> Ordering {
-        other
-            .due_s
-            .total_cmp(&self.due_s)
-            .then_with(|| other.order.cmp(&self.order))
-    }
-}
-
 /// One directed link `from -> to`. Fully determined by its models and seed.
 #[derive(Clone, Debug)]
 pub struct Link {
@@ -113,9 +82,10 @@ pub struct Link {
     /// Only on a link that draws (loss, reordering, duplication): boxed, it is most of a link's
     /// size and a lossless link never touches it.
     rng: Option<Box<ChaCha8Rng>>,
-    in_flight: BinaryHeap<InFlight>,
+    /// Inline while packets leave in the order they came (`in_flight.rs`), else a heap.
+    in_flight: InFlightQueue,
     capacity: usize,
-    /// Slots the heap takes at the first packet: what a constant delay can hold at the
+    /// Slots the heap takes at the first packet it holds: what a constant delay can hold at the
     /// sender's period (`delay / period + 2`), else the whole capacity, so that the heap never
     /// grows while the run goes on. It doubles (up to `capacity`) if ever full.
     first_slots: usize,
@@ -147,7 +117,7 @@ impl Link {
             duplicate: None,
             seed,
             rng: None,
-            in_flight: BinaryHeap::new(),
+            in_flight: InFlightQueue::new(),
             capacity: capacity.max(1),
             first_slots: capacity.max(1),
             order: 0,
@@ -170,8 +140,7 @@ impl Link {
     /// many packets arrive at once: for a real-time process (the network emulator), where the
     /// growth that suits a simulation of many links would be an allocation in its loop.
     pub fn preallocate(&mut self) {
-        let more = self.capacity.saturating_sub(self.in_flight.len());
-        self.in_flight.reserve_exact(more);
+        self.in_flight.reserve_total(self.capacity);
     }
 
     /// This link draws random numbers: its generator, from the seed (the same stream whenever
@@ -243,15 +212,11 @@ impl Link {
         &self.stats
     }
 
-    /// Hints that this link will be used soon ([`crate::prefetch`]): its fields and the first
-    /// slots of its in-flight heap, where a link of constant delay keeps its one or two packets.
+    /// Hints that this link will be used soon ([`crate::prefetch`]): its fields, with the
+    /// packets it holds inline. (Not its heap: its address would have to be read from the link,
+    /// a miss of its own; a link of constant delay without reordering never uses the heap.)
     pub fn prefetch(&self) {
         crate::prefetch::prefetch(self, usize::MAX);
-        let slots = self.in_flight.capacity().min(2);
-        crate::prefetch::prefetch_range(
-            self.in_flight.as_slice().as_ptr().cast::<u8>(),
-            slots * Self::SLOT_BYTES,
-        );
     }
 
     /// Packets in flight now.
@@ -332,19 +297,18 @@ impl Link {
         }
         self.order += 1;
         self.stats.packets_in_flight += 1;
-        if self.in_flight.len() == self.in_flight.capacity() {
-            // The first packet, or more in flight than a constant delay holds: the first slots,
-            // or double, never beyond the capacity.
-            let len = self.in_flight.len();
-            let more = if len == 0 { self.first_slots } else { len };
-            self.in_flight.reserve_exact(more.min(self.capacity - len));
-        }
-        self.in_flight.push(InFlight {
+        let (first_slots, capacity) = (self.first_slots, self.capacity);
+        let item = InFlight {
             due_s,
             order: self.order,
             energy_j,
             copy,
             packet: *packet,
+        };
+        // A full heap takes the first slots when empty, else doubles, never beyond the capacity.
+        self.in_flight.push(item, |len| {
+            let more = if len == 0 { first_slots } else { len };
+            more.min(capacity - len)
         });
         true
     }

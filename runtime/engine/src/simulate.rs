@@ -418,8 +418,7 @@ fn link_samples(
     for (e, spec) in scenario.edges.iter().enumerate() {
         let agents = [spec.a, spec.b];
         for d in 0..2 {
-            let (Some(sender), Some(receiver)) = (end(agents[d], e), end(agents[1 - d], e))
-            else {
+            let (Some(sender), Some(receiver)) = (end(agents[d], e), end(agents[1 - d], e)) else {
                 continue;
             };
             let sample = LinkSample {
