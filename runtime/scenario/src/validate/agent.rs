@@ -12,6 +12,7 @@ use coop_agents::laws::JointQuadratic;
 use coop_agents::models::planar_arm::Link;
 use coop_agents::models::UavCoordinates;
 use std::collections::HashMap;
+use toml::Spanned;
 
 impl Check<'_> {
     /// Every agent, with its period in control periods; names unique. Returns the agents and
@@ -395,30 +396,10 @@ impl Check<'_> {
                     Some(b) => Self::pair(&self.vector(b, 2, &field("base"))?),
                     None => [0.0, 0.0],
                 };
-                let gaz = match a.parameters.as_ref().map(|p| p.get_ref().as_str()) {
-                    None | Some("urdf") => false,
-                    Some("gaz") => true,
-                    Some(other) => {
-                        return self.err(
-                            a.parameters.as_ref().unwrap().span(),
-                            &field("parameters"),
-                            other,
-                            "use \"urdf\" or \"gaz\"",
-                        )
-                    }
-                };
-                let reflected_inertia = match a.drives.as_ref().map(|d| d.get_ref().as_str()) {
-                    None | Some("rigid") => false,
-                    Some("panda") => true,
-                    Some(other) => {
-                        return self.err(
-                            a.drives.as_ref().unwrap().span(),
-                            &field("drives"),
-                            other,
-                            "use \"rigid\" or \"panda\"",
-                        )
-                    }
-                };
+                let gaz =
+                    self.either(a.parameters.as_ref(), &field("parameters"), ["urdf", "gaz"])?;
+                let reflected_inertia =
+                    self.either(a.drives.as_ref(), &field("drives"), ["rigid", "panda"])?;
                 ModelSpec::Panda {
                     base,
                     gaz,
@@ -442,6 +423,23 @@ impl Check<'_> {
             }
         };
         Ok(model)
+    }
+
+    /// A choice of two names, the first the default: false for it, true for the other.
+    fn either(
+        &self,
+        value: Option<&Spanned<String>>,
+        field: &str,
+        [no, yes]: [&str; 2],
+    ) -> Result<bool, ScenarioError> {
+        match value.map(|v| (v, v.get_ref().as_str())) {
+            None => Ok(false),
+            Some((_, name)) if name == no => Ok(false),
+            Some((_, name)) if name == yes => Ok(true),
+            Some((v, other)) => {
+                self.err(v.span(), field, other, format!("use \"{no}\" or \"{yes}\""))
+            }
+        }
     }
 
     /// A flange-height potential, only for the Panda.
