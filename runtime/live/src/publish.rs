@@ -125,30 +125,39 @@ impl Channels {
             log_time: Some(ts.total_nanos()),
         };
         let buf = &mut self.buf;
-        for (ch, a) in self.agents.iter().zip(&f.agents) {
-            if a.present && ch.has_sinks() {
-                json::agent(buf, f.t_s, a);
-                ch.log_with_meta(buf, meta);
-            }
-        }
-        for (ch, e) in self.edges.iter().zip(&f.edges) {
-            if e.present && ch.has_sinks() {
-                json::edge(buf, f.t_s, e);
-                ch.log_with_meta(buf, meta);
-            }
-        }
-        for (ch, l) in self.links.iter().zip(&f.links) {
-            if l.present && ch.has_sinks() {
-                json::link(buf, f.t_s, l);
-                ch.log_with_meta(buf, meta);
-            }
-        }
-        for (ch, x) in self.timing.iter().zip(&f.timing) {
-            if x.present && ch.has_sinks() {
-                json::timing(buf, f.t_s, x);
-                ch.log_with_meta(buf, meta);
-            }
-        }
+        let t = f.t_s;
+        publish_json(
+            buf,
+            meta,
+            &self.agents,
+            &f.agents,
+            |a| a.present,
+            |b, a| json::agent(b, t, a),
+        );
+        publish_json(
+            buf,
+            meta,
+            &self.edges,
+            &f.edges,
+            |e| e.present,
+            |b, e| json::edge(b, t, e),
+        );
+        publish_json(
+            buf,
+            meta,
+            &self.links,
+            &f.links,
+            |l| l.present,
+            |b, l| json::link(b, t, l),
+        );
+        publish_json(
+            buf,
+            meta,
+            &self.timing,
+            &f.timing,
+            |x| x.present,
+            |b, x| json::timing(b, t, x),
+        );
         if self.scene.has_sinks() {
             self.scene
                 .log_with_time(&self.builder.scene(f, ts), ts.total_nanos());
@@ -163,5 +172,22 @@ impl Channels {
         let ts = timestamp(e.t_s, self.epoch_ns);
         self.log
             .log_with_time(&SceneBuilder::log(e, ts), ts.total_nanos());
+    }
+}
+
+/// Encodes each present item into `buf` and logs it on its channel, where a client listens.
+fn publish_json<T>(
+    buf: &mut Vec<u8>,
+    meta: PartialMetadata,
+    channels: &[Arc<RawChannel>],
+    items: &[T],
+    present: impl Fn(&T) -> bool,
+    encode: impl Fn(&mut Vec<u8>, &T),
+) {
+    for (ch, item) in channels.iter().zip(items) {
+        if present(item) && ch.has_sinks() {
+            encode(buf, item);
+            ch.log_with_meta(buf, meta);
+        }
     }
 }
