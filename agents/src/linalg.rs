@@ -78,6 +78,59 @@ impl<const N: usize> Ldlt<N> {
     }
 }
 
+/// `A^-1 b` for a symmetric positive definite `A`, `None` unless `A` is positive definite (to
+/// rounding). For `N <= 3` by the adjugate ([`solve_spd_3`]), otherwise by [`Ldlt`]: the
+/// plant's `q_dot = M^-1 p` at every RK4 stage is a chain of dependent operations, and the
+/// adjugate's cofactors and determinant are independent products with one division at the end,
+/// where `L D L^T` waits on a division per pivot and then substitutes forward and back.
+#[inline]
+pub fn solve_spd<const N: usize>(a: &Matrix<N, N>, b: &Vector<N>) -> Option<Vector<N>> {
+    if N <= 3 {
+        // Embedded in the 3 x 3 identity: the extra rows and columns leave the rest unchanged.
+        let m = |i: usize, j: usize| match (i < N, j < N) {
+            (true, true) => a[(i, j)],
+            _ => f64::from(u8::from(i == j)),
+        };
+        let v = |i: usize| if i < N { b[i] } else { 0.0 };
+        let x = solve_spd_3(
+            &[
+                [m(0, 0), m(0, 1), m(0, 2)],
+                [m(1, 0), m(1, 1), m(1, 2)],
+                [m(2, 0), m(2, 1), m(2, 2)],
+            ],
+            &[v(0), v(1), v(2)],
+        )?;
+        Some(Vector::<N>::from_fn(|i, _| x[i]))
+    } else {
+        Ldlt::new(a).map(|f| f.solve(b))
+    }
+}
+
+/// `A^-1 b = adj(A) b / det A` for a symmetric 3 x 3 `A` (only its upper triangle is read).
+/// Positive definite by Sylvester's criterion: the leading minors `A_00`, `A_00 A_11 - A_01^2`
+/// (the cofactor `C_22`) and `det A` are all positive and finite; `None` otherwise.
+#[inline]
+pub fn solve_spd_3(a: &[[f64; 3]; 3], b: &[f64; 3]) -> Option<[f64; 3]> {
+    let [[a00, a01, a02], [_, a11, a12], [_, _, a22]] = *a;
+    // Cofactors of the symmetric matrix: C_ij = C_ji.
+    let c00 = a11 * a22 - a12 * a12;
+    let c01 = a02 * a12 - a01 * a22;
+    let c02 = a01 * a12 - a02 * a11;
+    let c11 = a00 * a22 - a02 * a02;
+    let c12 = a01 * a02 - a00 * a12;
+    let c22 = a00 * a11 - a01 * a01;
+    let det = a00 * c00 + a01 * c01 + a02 * c02;
+    // One test for all three minors (false for NaN too), no branch per minor.
+    let definite = a00 > 0.0 && c22 > 0.0 && det > 0.0 && det < f64::INFINITY;
+    let inv = 1.0 / det;
+    let x = [
+        (c00 * b[0] + c01 * b[1] + c02 * b[2]) * inv,
+        (c01 * b[0] + c11 * b[1] + c12 * b[2]) * inv,
+        (c02 * b[0] + c12 * b[1] + c22 * b[2]) * inv,
+    ];
+    (definite && x.iter().all(|v| v.is_finite())).then_some(x)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -119,5 +172,49 @@ mod tests {
             let want = a.cholesky().unwrap().solve(&rhs);
             assert!((x - want).amax() <= 1e-12 * (1.0 + want.amax()));
         }
+    }
+
+    #[test]
+    fn the_small_solve_agrees_with_ldlt_and_refuses_what_ldlt_refuses() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for _ in 0..500 {
+            let b = Matrix::<3, 3>::from_fn(|_, _| next() * 4.0);
+            let a = b * b.transpose() + Matrix::<3, 3>::identity() * 0.01;
+            let rhs = Vector::<3>::from_fn(|_, _| next());
+            let x = solve_spd(&a, &rhs).unwrap();
+            let want = Ldlt::new(&a).unwrap().solve(&rhs);
+            let cond = a.norm() * a.try_inverse().unwrap().norm();
+            assert!((x - want).amax() <= 1e-15 * cond * (1.0 + want.amax()));
+            // N = 2 and N = 1 through the same embedding.
+            let a2 = a.fixed_view::<2, 2>(0, 0).into_owned();
+            let r2 = rhs.fixed_rows::<2>(0).into_owned();
+            let x2 = solve_spd(&a2, &r2).unwrap();
+            assert!((a2 * x2 - r2).amax() <= 1e-12 * (1.0 + x2.amax()) * a2.amax());
+        }
+        let one = solve_spd(&Matrix::<1, 1>::new(4.0), &Vector::<1>::new(2.0)).unwrap();
+        assert_eq!(one[0], 0.5);
+        // Indefinite (each leading minor in turn), singular and non-finite: no solution.
+        for a in [
+            Matrix::<3, 3>::new(-1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0),
+            Matrix::<3, 3>::new(1.0, 2.0, 0.0, 2.0, 1.0, 0.0, 0.0, 0.0, 1.0),
+            Matrix::<3, 3>::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -1.0),
+            Matrix::<3, 3>::zeros(),
+            Matrix::<3, 3>::identity() * f64::NAN,
+            Matrix::<3, 3>::identity() * f64::INFINITY,
+        ] {
+            let rhs = Vector::<3>::new(1.0, 1.0, 1.0);
+            assert!(solve_spd(&a, &rhs).is_none(), "{a}");
+            assert!(Ldlt::new(&a).is_none(), "{a}");
+        }
+        // Five dimensions still go through L D L^T.
+        let a5 = Matrix::<5, 5>::identity() * 2.0;
+        let r5 = Vector::<5>::from_element(1.0);
+        assert_eq!(solve_spd(&a5, &r5).unwrap(), r5 * 0.5);
     }
 }

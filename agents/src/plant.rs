@@ -42,7 +42,16 @@ pub fn derivative<const N: usize, const M: usize, const L: usize>(
     x: &PlantState<N>,
     tau: &Vector<M>,
 ) -> PlantState<N> {
-    let (q_dot, dh_dq) = model.velocity_and_gradient(&x.q, &x.p);
+    derivative_from(model, x, model.velocity_and_gradient(&x.q, &x.p), tau)
+}
+
+/// [`derivative`] from `(q_dot, dH/dq)` at `x` ([`MechanicalModel::velocity_and_gradient`]).
+fn derivative_from<const N: usize, const M: usize, const L: usize>(
+    model: &impl MechanicalModel<N, M, L>,
+    x: &PlantState<N>,
+    (q_dot, dh_dq): (Vector<N>, Vector<N>),
+    tau: &Vector<M>,
+) -> PlantState<N> {
     let p_dot = model.input_matrix(&x.q) * tau - dh_dq;
     PlantState { q: q_dot, p: p_dot }
 }
@@ -55,14 +64,32 @@ pub fn rk4<const N: usize, const M: usize, const L: usize>(
     dt: f64,
     substeps: u32,
 ) -> PlantState<N> {
+    rk4_from(model, x, model.velocity_and_gradient(&x.q, &x.p), tau, dt, substeps)
+}
+
+/// [`rk4`] given `at_x = (q_dot, dH/dq)` at `x` ([`MechanicalModel::velocity_and_gradient`]),
+/// e.g. from the measurement that read `q_dot` at the same state: the first stage then costs no
+/// model evaluation, and the result is [`rk4`]'s to the bit.
+pub fn rk4_from<const N: usize, const M: usize, const L: usize>(
+    model: &impl MechanicalModel<N, M, L>,
+    x: &PlantState<N>,
+    at_x: (Vector<N>, Vector<N>),
+    tau: &Vector<M>,
+    dt: f64,
+    substeps: u32,
+) -> PlantState<N> {
     let h = dt / f64::from(substeps.max(1));
     let mut x = *x;
+    let mut first = Some(at_x);
     for _ in 0..substeps.max(1) {
         let add = |a: &PlantState<N>, b: &PlantState<N>, s: f64| PlantState {
             q: a.q + b.q * s,
             p: a.p + b.p * s,
         };
-        let k1 = derivative(model, &x, tau);
+        let k1 = match first.take() {
+            Some(at_x) => derivative_from(model, &x, at_x, tau),
+            None => derivative(model, &x, tau),
+        };
         let k2 = derivative(model, &add(&x, &k1, 0.5 * h), tau);
         let k3 = derivative(model, &add(&x, &k2, 0.5 * h), tau);
         let k4 = derivative(model, &add(&x, &k3, h), tau);

@@ -20,7 +20,7 @@
 //! the watchdog never engages there; in real time it catches a stopped or starved controller
 //! process, which without it would find its arm wherever 0.8 s of a held torque had thrown it.
 
-use coop_agents::plant::{rk4, PlantState};
+use coop_agents::plant::{rk4_from, PlantState};
 use coop_agents::{MechanicalModel, Vector};
 
 use crate::backend::{
@@ -72,6 +72,9 @@ where
     braked: bool,
     /// Times the watchdog engaged the brakes.
     watchdog_brakes: u64,
+    /// `(q_dot, dH/dq)` at the state they were evaluated at, by the last [`RobotBackend::read`]:
+    /// the next RK4 step starts from the same state (its first stage) unless the state moved.
+    rhs_at: Option<(PlantState<N>, Vector<N>, Vector<N>)>,
 }
 
 impl<const N: usize, const M: usize, const L: usize, Mo> SimulatedBackend<N, M, L, Mo>
@@ -99,6 +102,7 @@ where
             held_s: 0.0,
             braked: false,
             watchdog_brakes: 0,
+            rhs_at: None,
         }
     }
 
@@ -216,15 +220,17 @@ where
         self.read()
     }
 
-    /// RT-safe: one Cholesky solve for `q_dot = M^-1 p`.
+    /// RT-safe: `q_dot = M^-1 p`, with `dH/dq` kept for the next RK4 step's first stage.
     fn read(&mut self) -> Result<JointState<N>, BackendError> {
         if self.lifecycle == Lifecycle::Unconfigured {
             return Err(self.wrong("read"));
         }
+        let (q_dot, dh_dq) = self.model.velocity_and_gradient(&self.state.q, &self.state.p);
+        self.rhs_at = Some((self.state, q_dot, dh_dq));
         Ok(JointState {
             t_s: self.t_s,
             q: self.state.q,
-            q_dot: self.state.velocity(&self.model),
+            q_dot,
         })
     }
 
@@ -266,9 +272,16 @@ where
                     self.t_s += dt_s;
                     return;
                 }
-                self.state = rk4(
+                let at_state = match self.rhs_at.take() {
+                    Some((x, q_dot, dh_dq)) if x == self.state => (q_dot, dh_dq),
+                    _ => self
+                        .model
+                        .velocity_and_gradient(&self.state.q, &self.state.p),
+                };
+                self.state = rk4_from(
                     &self.model,
                     &self.state,
+                    at_state,
                     &self.applied.tau,
                     dt_s,
                     self.substeps,

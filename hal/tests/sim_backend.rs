@@ -95,9 +95,14 @@ fn trajectory_equals_the_core_integrator_bit_for_bit() {
         b.write(&JointCommand { tau }).unwrap();
         b.advance(TS);
         x = rk4(&model, &x, &tau, TS, 2);
-        let s = b.read().unwrap();
-        assert_eq!(s.q, x.q);
-        assert_eq!(s.q_dot, x.velocity(&model));
+        assert_eq!(*b.plant(), x);
+        // Read on two steps of three: the next step then starts from the read's evaluation,
+        // on the third from its own; both are the integrator's to the bit.
+        if k % 3 != 0 {
+            let s = b.read().unwrap();
+            assert_eq!(s.q, x.q);
+            assert_eq!(s.q_dot, x.velocity(&model));
+        }
         assert_eq!(b.applied().unwrap().tau, tau);
     }
     assert!((b.read().unwrap().t_s - 0.5).abs() < 1e-12);

@@ -34,9 +34,12 @@ pub struct Signals {
     pub y: [f64; 2],
     pub tau: [f64; MAX_N],
     pub coop: [f64; 2],
+    /// The model's energy `H(q, q_dot)` (J), eq. 1c, for observers only: not computed (left at
+    /// its last value) while the agent is unobserved ([`Agent::set_observed`]).
     pub energy_j: f64,
     pub storage_j: f64,
     pub singular: bool,
+    /// The model's outline (`MechanicalModel::outline`), for observers only, as `energy_j`.
     pub outline: [[f64; 2]; MAX_OUTLINE],
     pub outline_len: usize,
 }
@@ -130,6 +133,10 @@ pub trait Agent: Send {
     /// From now on, `command` refuses an input beyond `bound` ([`AgentFault::TorqueLimit`])
     /// before it reaches the robot.
     fn set_torque_bound(&mut self, bound: TorqueBound);
+    /// Whether anyone reads the step's [`Signals::energy_j`] and [`Signals::outline`] (on by
+    /// default). A simulation that nobody observes turns them off: on a two-arm scenario the two
+    /// evaluations were 7 % of the run, and no result depends on them.
+    fn set_observed(&mut self, observed: bool);
 }
 
 /// A cooperative law on a robot backend: the law runs on `model`, the robot is `backend`.
@@ -150,6 +157,8 @@ where
     signals: Signals,
     /// |tau_j| bound (net of the potential force when `net_of_potential`), checked in `command`.
     bound: Option<(Vector<M>, bool, &'static str)>,
+    /// [`Agent::set_observed`].
+    observed: bool,
 }
 
 /// The simulated agent: a law on the simulated plant of the same model.
@@ -213,6 +222,7 @@ where
                 ..Signals::default()
             },
             bound: None,
+            observed: true,
         }
     }
 
@@ -275,8 +285,10 @@ where
         s.z_dot = [La::z_dot(&p)[0], La::z_dot(&p)[1]];
         let y = La::output(&p);
         s.y = [y[0], y[1]];
-        s.energy_j = self.model.energy(&q, &q_dot);
-        s.outline_len = self.model.outline(&q, &mut s.outline);
+        if self.observed {
+            s.energy_j = self.model.energy(&q, &q_dot);
+            s.outline_len = self.model.outline(&q, &mut s.outline);
+        }
         Ok(y)
     }
     fn z(&self) -> V2 {
@@ -348,5 +360,8 @@ where
     fn set_torque_bound(&mut self, b: TorqueBound) {
         let v = Vector::<M>::from_fn(|i, _| b.bound.get(i).copied().unwrap_or(f64::INFINITY));
         self.bound = Some((v, b.net_of_potential, b.source));
+    }
+    fn set_observed(&mut self, observed: bool) {
+        self.observed = observed;
     }
 }

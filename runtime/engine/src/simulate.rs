@@ -641,7 +641,10 @@ pub fn run(
     for o in observers.iter_mut() {
         o.start(&meta).map_err(SimError::Observer)?;
     }
+    // Energy and outline are for observers only (`Agent::set_observed`).
+    let observed = !observers.is_empty();
     for (i, n) in nodes.iter_mut().enumerate() {
+        n.agent.set_observed(observed);
         n.measure(0).map_err(|fault| SimError::Agent {
             agent: scenario.agents[i].name.clone(),
             step: 0,

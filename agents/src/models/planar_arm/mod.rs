@@ -14,7 +14,7 @@
 mod closed_form;
 pub mod generic;
 
-use crate::linalg::Ldlt;
+use crate::linalg::solve_spd;
 use crate::model::{Matrix, MechanicalModel, ModelTerms, Vector};
 use crate::trig;
 use closed_form::{Chain, LinkSums};
@@ -51,10 +51,10 @@ impl<const N: usize> PlanarArm<N> {
     }
 }
 
-/// `M^-1 p` by `L D L^T` (no square roots on the plant's critical path), `p` where `M` does not
-/// factor (as [`MechanicalModel::velocity`] says).
+/// `M^-1 p` ([`solve_spd`]: by the adjugate up to three links, else by `L D L^T`), `p` where `M`
+/// is not positive definite (as [`MechanicalModel::velocity`] says).
 fn solve_or_keep<const N: usize>(mass: &Matrix<N, N>, p: &Vector<N>) -> Vector<N> {
-    Ldlt::new(mass).map_or(*p, |f| f.solve(p))
+    solve_spd(mass, p).unwrap_or(*p)
 }
 
 impl<const N: usize> MechanicalModel<N, N, 2> for PlanarArm<N> {
