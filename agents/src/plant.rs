@@ -64,7 +64,14 @@ pub fn rk4<const N: usize, const M: usize, const L: usize>(
     dt: f64,
     substeps: u32,
 ) -> PlantState<N> {
-    rk4_from(model, x, model.velocity_and_gradient(&x.q, &x.p), tau, dt, substeps)
+    rk4_from(
+        model,
+        x,
+        model.velocity_and_gradient(&x.q, &x.p),
+        tau,
+        dt,
+        substeps,
+    )
 }
 
 /// [`rk4`] given `at_x = (q_dot, dH/dq)` at `x` ([`MechanicalModel::velocity_and_gradient`]),

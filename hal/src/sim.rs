@@ -225,7 +225,9 @@ where
         if self.lifecycle == Lifecycle::Unconfigured {
             return Err(self.wrong("read"));
         }
-        let (q_dot, dh_dq) = self.model.velocity_and_gradient(&self.state.q, &self.state.p);
+        let (q_dot, dh_dq) = self
+            .model
+            .velocity_and_gradient(&self.state.q, &self.state.p);
         self.rhs_at = Some((self.state, q_dot, dh_dq));
         Ok(JointState {
             t_s: self.t_s,

@@ -29,6 +29,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::PlanarArm;
+use crate::linalg::solve_spd;
 use crate::model::{Matrix, Vector};
 use crate::trig;
 
@@ -191,6 +192,72 @@ pub(super) fn kinetic_gradient<const N: usize>(
             row += k.a[r][l] * c.sin_diff[r][l] * omega[l];
         }
         acc += omega[r] * row;
+        g[r] = acc;
+    }
+    g
+}
+
+/// The absolute angle rates `omega` from the momenta, `d omega = L^-T p` (rad/s), `None` where
+/// `M` is not positive definite.
+///
+/// With `omega = L q_dot` (`L` the lower triangular ones), `T = 1/2 omega^T d omega` for
+/// `d_jl = a_jl cos(gamma_j - gamma_l) + I_j delta_jl`, so `M = L^T d L` (the double suffix sum
+/// of [`mass`]) and `p = M q_dot = L^T d omega`. `L^T` sums suffixes; its inverse takes
+/// differences, `(L^-T p)_j = p_j - p_(j+1)`. So the plant needs no `M`: one solve with `d`, and
+/// the kinetic gradient takes `omega` as it comes. `d` is congruent to `M`, definite with it.
+#[inline]
+pub(super) fn absolute_rates<const N: usize>(
+    k: &LinkSums<N>,
+    c: &Chain<N>,
+    p: &Vector<N>,
+) -> Option<[f64; N]> {
+    let mut d = Matrix::<N, N>::zeros();
+    let mut dp = Vector::<N>::zeros();
+    for j in 0..N {
+        for l in j..N {
+            d[(j, l)] = k.a[j][l] * c.cos_diff[j][l];
+            d[(l, j)] = d[(j, l)];
+        }
+        d[(j, j)] += k.inertia[j];
+        dp[j] = if j + 1 < N { p[j] - p[j + 1] } else { p[j] };
+    }
+    let omega = solve_spd(&d, &dp)?;
+    Some(std::array::from_fn(|j| omega[j]))
+}
+
+/// Joint rates from the absolute ones, `q_dot = L^-1 omega`: `q_dot_j = omega_j - omega_(j-1)`.
+#[inline]
+pub(super) fn joint_rates<const N: usize>(omega: &[f64; N]) -> Vector<N> {
+    Vector::<N>::from_fn(|j, _| {
+        if j == 0 {
+            omega[0]
+        } else {
+            omega[j] - omega[j - 1]
+        }
+    })
+}
+
+/// `dH/dq` at fixed momentum from the absolute rates: `L^T h` with, per link,
+/// `h_r = omega_r sum_l a_rl sin(gamma_r - gamma_l) omega_l + g b_r cos gamma_r` (the summands
+/// of [`kinetic_gradient`] and [`potential_gradient`], summed once) (N m).
+#[inline]
+pub(super) fn hamiltonian_gradient<const N: usize>(
+    arm: &PlanarArm<N>,
+    k: &LinkSums<N>,
+    c: &Chain<N>,
+    omega: &[f64; N],
+) -> Vector<N> {
+    let mut g = Vector::<N>::zeros();
+    let mut acc = 0.0;
+    for r in (0..N).rev() {
+        let mut row = 0.0;
+        for l in 0..N {
+            // sin(gamma_r - gamma_r) = 0.
+            if l != r {
+                row += k.a[r][l] * c.sin_diff[r][l] * omega[l];
+            }
+        }
+        acc += omega[r] * row + arm.gravity * k.b[r] * c.cos[r];
         g[r] = acc;
     }
     g

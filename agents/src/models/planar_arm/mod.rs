@@ -14,7 +14,6 @@
 mod closed_form;
 pub mod generic;
 
-use crate::linalg::solve_spd;
 use crate::model::{Matrix, MechanicalModel, ModelTerms, Vector};
 use crate::trig;
 use closed_form::{Chain, LinkSums};
@@ -49,12 +48,6 @@ impl<const N: usize> PlanarArm<N> {
             gravity,
         }
     }
-}
-
-/// `M^-1 p` ([`solve_spd`]: by the adjugate up to three links, else by `L D L^T`), `p` where `M`
-/// is not positive definite (as [`MechanicalModel::velocity`] says).
-fn solve_or_keep<const N: usize>(mass: &Matrix<N, N>, p: &Vector<N>) -> Vector<N> {
-    solve_spd(mass, p).unwrap_or(*p)
 }
 
 impl<const N: usize> MechanicalModel<N, N, 2> for PlanarArm<N> {
@@ -125,15 +118,25 @@ impl<const N: usize> MechanicalModel<N, N, 2> for PlanarArm<N> {
     }
 
     fn velocity(&self, q: &Vector<N>, p: &Vector<N>) -> Vector<N> {
-        solve_or_keep(&self.mass_matrix(q), p)
+        let (sums, chain) = (LinkSums::new(self), Chain::new(q));
+        closed_form::absolute_rates(&sums, &chain, p).map_or(*p, |w| closed_form::joint_rates(&w))
     }
 
+    /// By the absolute angle rates ([`closed_form::absolute_rates`]): no `M`, one solve.
     fn velocity_and_gradient(&self, q: &Vector<N>, p: &Vector<N>) -> (Vector<N>, Vector<N>) {
         let (sums, chain) = (LinkSums::new(self), Chain::new(q));
-        let q_dot = solve_or_keep(&closed_form::mass(&sums, &chain), p);
-        let dh_dq = closed_form::potential_gradient(self, &sums, &chain)
-            + closed_form::kinetic_gradient(&sums, &chain, &closed_form::rates(&q_dot));
-        (q_dot, dh_dq)
+        match closed_form::absolute_rates(&sums, &chain, p) {
+            Some(omega) => (
+                closed_form::joint_rates(&omega),
+                closed_form::hamiltonian_gradient(self, &sums, &chain, &omega),
+            ),
+            // M not positive definite (a broken model): q_dot = p, as `velocity` says.
+            None => (
+                *p,
+                closed_form::potential_gradient(self, &sums, &chain)
+                    + closed_form::kinetic_gradient(&sums, &chain, &closed_form::rates(p)),
+            ),
+        }
     }
 
     fn energy(&self, q: &Vector<N>, q_dot: &Vector<N>) -> f64 {
