@@ -78,57 +78,87 @@ impl<const N: usize> Ldlt<N> {
     }
 }
 
-/// `A^-1 b` for a symmetric positive definite `A`, `None` unless `A` is positive definite (to
-/// rounding). For `N <= 3` by the adjugate ([`solve_spd_3`]), otherwise by [`Ldlt`]: the
-/// plant's `q_dot = M^-1 p` at every RK4 stage is a chain of dependent operations, and the
-/// adjugate's cofactors and determinant are independent products with one division at the end,
-/// where `L D L^T` waits on a division per pivot and then substitutes forward and back.
-#[inline]
-pub fn solve_spd<const N: usize>(a: &Matrix<N, N>, b: &Vector<N>) -> Option<Vector<N>> {
-    if N <= 3 {
-        // Embedded in the 3 x 3 identity: the extra rows and columns leave the rest unchanged.
+/// A symmetric positive definite `A` ready to solve with: for `N <= 3` its adjugate and
+/// determinant, otherwise [`Ldlt`]. The plant's `q_dot = M^-1 p` at every RK4 stage is a chain of
+/// dependent operations; the adjugate's cofactors and determinant are independent products with
+/// one division at the end, where `L D L^T` waits on a division per pivot and then substitutes
+/// forward and back.
+#[derive(Clone, Copy, Debug)]
+pub enum SpdFactor<const N: usize> {
+    /// `N <= 3`, embedded in the 3 x 3 identity: the cofactors `C_ij` (symmetric) and `1/det A`.
+    Adjugate {
+        cofactors: [[f64; 3]; 3],
+        det_inv: f64,
+    },
+    Ldlt(Ldlt<N>),
+}
+
+impl<const N: usize> SpdFactor<N> {
+    /// `None` unless `a` is positive definite (to rounding); only its upper triangle is read
+    /// for `N <= 3`, its lower one otherwise.
+    #[inline]
+    pub fn new(a: &Matrix<N, N>) -> Option<Self> {
+        if N > 3 {
+            return Ldlt::new(a).map(Self::Ldlt);
+        }
+        // The extra rows and columns of the identity leave the rest unchanged.
         let m = |i: usize, j: usize| match (i < N, j < N) {
             (true, true) => a[(i, j)],
             _ => f64::from(u8::from(i == j)),
         };
-        let v = |i: usize| if i < N { b[i] } else { 0.0 };
-        let x = solve_spd_3(
-            &[
-                [m(0, 0), m(0, 1), m(0, 2)],
-                [m(1, 0), m(1, 1), m(1, 2)],
-                [m(2, 0), m(2, 1), m(2, 2)],
-            ],
-            &[v(0), v(1), v(2)],
-        )?;
-        Some(Vector::<N>::from_fn(|i, _| x[i]))
-    } else {
-        Ldlt::new(a).map(|f| f.solve(b))
+        let (a00, a01, a02, a11, a12, a22) = (m(0, 0), m(0, 1), m(0, 2), m(1, 1), m(1, 2), m(2, 2));
+        let c00 = a11 * a22 - a12 * a12;
+        let c01 = a02 * a12 - a01 * a22;
+        let c02 = a01 * a12 - a02 * a11;
+        let c11 = a00 * a22 - a02 * a02;
+        let c12 = a01 * a02 - a00 * a12;
+        let c22 = a00 * a11 - a01 * a01;
+        let det = a00 * c00 + a01 * c01 + a02 * c02;
+        // Sylvester's criterion on the leading minors A_00, C_22 and det A, in one test (false
+        // for NaN too) instead of a branch per minor.
+        let definite = a00 > 0.0 && c22 > 0.0 && det > 0.0 && det < f64::INFINITY;
+        let det_inv = 1.0 / det;
+        (definite && det_inv < f64::INFINITY).then_some(Self::Adjugate {
+            cofactors: [[c00, c01, c02], [c01, c11, c12], [c02, c12, c22]],
+            det_inv,
+        })
+    }
+
+    /// `A^-1 b`.
+    #[inline]
+    pub fn solve(&self, b: &Vector<N>) -> Vector<N> {
+        match self {
+            Self::Adjugate {
+                cofactors: c,
+                det_inv,
+            } => Vector::<N>::from_fn(|i, _| {
+                let v = |j: usize| if j < N { b[j] } else { 0.0 };
+                (c[i][0] * v(0) + c[i][1] * v(1) + c[i][2] * v(2)) * det_inv
+            }),
+            Self::Ldlt(f) => f.solve(b),
+        }
+    }
+
+    /// `A^-1 B`, column by column.
+    pub fn solve_matrix<const C: usize>(&self, b: &Matrix<N, C>) -> Matrix<N, C> {
+        let mut x = Matrix::<N, C>::zeros();
+        for c in 0..C {
+            x.set_column(c, &self.solve(&b.column(c).into_owned()));
+        }
+        x
+    }
+
+    /// `A^-1`.
+    pub fn inverse(&self) -> Matrix<N, N> {
+        self.solve_matrix(&Matrix::<N, N>::identity())
     }
 }
 
-/// `A^-1 b = adj(A) b / det A` for a symmetric 3 x 3 `A` (only its upper triangle is read).
-/// Positive definite by Sylvester's criterion: the leading minors `A_00`, `A_00 A_11 - A_01^2`
-/// (the cofactor `C_22`) and `det A` are all positive and finite; `None` otherwise.
+/// `A^-1 b` for a symmetric positive definite `A` ([`SpdFactor`]), `None` unless `A` is positive
+/// definite (to rounding).
 #[inline]
-pub fn solve_spd_3(a: &[[f64; 3]; 3], b: &[f64; 3]) -> Option<[f64; 3]> {
-    let [[a00, a01, a02], [_, a11, a12], [_, _, a22]] = *a;
-    // Cofactors of the symmetric matrix: C_ij = C_ji.
-    let c00 = a11 * a22 - a12 * a12;
-    let c01 = a02 * a12 - a01 * a22;
-    let c02 = a01 * a12 - a02 * a11;
-    let c11 = a00 * a22 - a02 * a02;
-    let c12 = a01 * a02 - a00 * a12;
-    let c22 = a00 * a11 - a01 * a01;
-    let det = a00 * c00 + a01 * c01 + a02 * c02;
-    // One test for all three minors (false for NaN too), no branch per minor.
-    let definite = a00 > 0.0 && c22 > 0.0 && det > 0.0 && det < f64::INFINITY;
-    let inv = 1.0 / det;
-    let x = [
-        (c00 * b[0] + c01 * b[1] + c02 * b[2]) * inv,
-        (c01 * b[0] + c11 * b[1] + c12 * b[2]) * inv,
-        (c02 * b[0] + c12 * b[1] + c22 * b[2]) * inv,
-    ];
-    (definite && x.iter().all(|v| v.is_finite())).then_some(x)
+pub fn solve_spd<const N: usize>(a: &Matrix<N, N>, b: &Vector<N>) -> Option<Vector<N>> {
+    SpdFactor::new(a).map(|f| f.solve(b))
 }
 
 #[cfg(test)]
@@ -212,6 +242,15 @@ mod tests {
             assert!(solve_spd(&a, &rhs).is_none(), "{a}");
             assert!(Ldlt::new(&a).is_none(), "{a}");
         }
+        // The factor's matrix forms.
+        let a = Matrix::<3, 3>::new(4.0, 1.0, 0.5, 1.0, 3.0, -0.2, 0.5, -0.2, 2.0);
+        let f = SpdFactor::new(&a).unwrap();
+        assert!((f.inverse() * a - Matrix::<3, 3>::identity()).amax() < 1e-15);
+        let bm = Matrix::<3, 2>::new(1.0, 0.0, 0.0, 1.0, 2.0, -1.0);
+        assert!((a * f.solve_matrix(&bm) - bm).amax() < 1e-15);
+        let a2 = Matrix::<2, 2>::new(2.0, 0.5, 0.5, 1.0);
+        let f2 = SpdFactor::new(&a2).unwrap();
+        assert!((f2.inverse() * a2 - Matrix::<2, 2>::identity()).amax() < 1e-15);
         // Five dimensions still go through L D L^T.
         let a5 = Matrix::<5, 5>::identity() * 2.0;
         let r5 = Vector::<5>::from_element(1.0);

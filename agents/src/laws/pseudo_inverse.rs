@@ -6,6 +6,7 @@
 //! `J^T (J J^T + mu^2 I)^-1`, which breaks `J J^+ = I` and with it exact r-passivity. Every step
 //! that uses it is reported so a run's summary can say how often that happened.
 
+use crate::linalg::SpdFactor;
 use crate::model::{Matrix, Vector};
 
 /// When to switch to damped least squares.
@@ -50,11 +51,10 @@ impl<const L: usize, const N: usize> RightPseudoInverse<L, N> {
         } else {
             gram
         };
-        // Symmetric positive definite by construction; Cholesky fails only for mu = 0 at an exact
+        // Symmetric positive definite by construction; the factor fails only for mu = 0 at an exact
         // singularity, where the zero inverse (no cooperative motion) is the safe answer.
-        let gram_inverse = regularised
-            .cholesky()
-            .map(|c| c.inverse())
+        let gram_inverse = SpdFactor::new(&regularised)
+            .map(|f| f.inverse())
             .unwrap_or_else(Matrix::zeros);
         Self {
             pinv: jac.transpose() * gram_inverse,

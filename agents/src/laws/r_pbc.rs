@@ -18,7 +18,7 @@
 
 use super::pseudo_inverse::{RightPseudoInverse, SingularityGuard};
 use super::subtask::SubtaskPotential;
-use crate::linalg::Ldlt;
+use crate::linalg::SpdFactor;
 use crate::model::{Matrix, MechanicalModel, Vector};
 
 /// Desired cooperative inertia `Mz(t) > 0` of Theorem 6.
@@ -151,7 +151,8 @@ impl<Mz, Vp> RPbc<Mz, Vp> {
         // Every model term at once (one pass of the Panda's recursive dynamics).
         let t = model.terms(q, q_dot);
         let (jac, mass, z) = (t.jac, t.mass, t.z);
-        let m_inv_m_dot = Ldlt::new(&mass).map_or(Matrix::zeros(), |f| f.solve_matrix(&t.mass_dot));
+        let m_inv_m_dot =
+            SpdFactor::new(&mass).map_or(Matrix::zeros(), |f| f.solve_matrix(&t.mass_dot));
         let z_dot = jac * q_dot;
         RPbcPrepared {
             q: *q,
