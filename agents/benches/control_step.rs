@@ -150,6 +150,17 @@ fn bench(c: &mut Criterion) {
     g.bench_function("plant-rk4x2/planar-arm-3", |b| {
         b.iter(|| rk4(&arm, black_box(&x), &q, 1e-3, 2))
     });
+    // Each step from the last one's state, as the simulator steps a plant: the time of the
+    // dependency chain through the eight stages (latency), where the entry above, whose calls
+    // are independent, lets the processor overlap them (throughput). The arm swings freely
+    // under gravity (tau = 0); its energy is conserved, so the state stays bounded.
+    let mut chained = x;
+    g.bench_function("plant-rk4x2-chained/planar-arm-3", |b| {
+        b.iter(|| {
+            chained = rk4(&arm, &chained, &Vector::<3>::zeros(), 1e-3, 2);
+            chained.q[0]
+        })
+    });
     let xg = PlantState::from_velocity(&generic, q, q_dot);
     g.bench_function("plant-rk4x2/planar-arm-3-generic", |b| {
         b.iter(|| rk4(&generic, black_box(&xg), &q, 1e-3, 2))
