@@ -165,6 +165,16 @@ pub fn solve_spd<const N: usize>(a: &Matrix<N, N>, b: &Vector<N>) -> Option<Vect
 mod tests {
     use super::*;
 
+    /// Uniform on [-0.5, 0.5) from a fixed xorshift sequence.
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        }
+    }
+
     #[test]
     fn solves_like_the_inverse_and_refuses_indefinite_matrices() {
         let a = Matrix::<3, 3>::new(4.0, 1.0, 0.5, 1.0, 3.0, -0.2, 0.5, -0.2, 2.0);
@@ -187,13 +197,7 @@ mod tests {
     #[test]
     fn agrees_with_cholesky_on_random_spd_matrices() {
         // A = B B^T + I from a fixed pseudo-random sequence.
-        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut next = uniform(0x2545_f491_4f6c_dd1d);
         for _ in 0..200 {
             let b = Matrix::<5, 5>::from_fn(|_, _| next() * 4.0);
             let a = b * b.transpose() + Matrix::<5, 5>::identity();
@@ -206,13 +210,7 @@ mod tests {
 
     #[test]
     fn the_small_solve_agrees_with_ldlt_and_refuses_what_ldlt_refuses() {
-        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut next = uniform(0x9e37_79b9_7f4a_7c15);
         for _ in 0..500 {
             let b = Matrix::<3, 3>::from_fn(|_, _| next() * 4.0);
             let a = b * b.transpose() + Matrix::<3, 3>::identity() * 0.01;

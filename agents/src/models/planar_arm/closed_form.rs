@@ -187,14 +187,28 @@ pub(super) fn kinetic_gradient<const N: usize>(
     let mut g = Vector::<N>::zeros();
     let mut acc = 0.0;
     for r in (0..N).rev() {
-        let mut row = 0.0;
-        for l in 0..N {
-            row += k.a[r][l] * c.sin_diff[r][l] * omega[l];
-        }
-        acc += omega[r] * row;
+        acc += kinetic_summand(k, c, omega, r);
         g[r] = acc;
     }
     g
+}
+
+/// Link r's summand of [`kinetic_gradient`], `omega_r sum_l a_rl sin(gamma_r - gamma_l) omega_l`.
+#[inline]
+fn kinetic_summand<const N: usize>(
+    k: &LinkSums<N>,
+    c: &Chain<N>,
+    omega: &[f64; N],
+    r: usize,
+) -> f64 {
+    let mut row = 0.0;
+    for l in 0..N {
+        // sin(gamma_r - gamma_r) = 0.
+        if l != r {
+            row += k.a[r][l] * c.sin_diff[r][l] * omega[l];
+        }
+    }
+    omega[r] * row
 }
 
 /// The absolute angle rates `omega` from the momenta, `d omega = L^-T p` (rad/s), `None` where
@@ -250,14 +264,7 @@ pub(super) fn hamiltonian_gradient<const N: usize>(
     let mut g = Vector::<N>::zeros();
     let mut acc = 0.0;
     for r in (0..N).rev() {
-        let mut row = 0.0;
-        for l in 0..N {
-            // sin(gamma_r - gamma_r) = 0.
-            if l != r {
-                row += k.a[r][l] * c.sin_diff[r][l] * omega[l];
-            }
-        }
-        acc += omega[r] * row + arm.gravity * k.b[r] * c.cos[r];
+        acc += kinetic_summand(k, c, omega, r) + arm.gravity * k.b[r] * c.cos[r];
         g[r] = acc;
     }
     g
