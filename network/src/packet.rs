@@ -167,6 +167,32 @@ impl WavePacket {
         PayloadKind::from_u16(self.kind)
     }
 
+    /// Whether every check of [`validate_on_edge`](Self::validate_on_edge) passes, in one
+    /// branch-free pass (`&`, not `&&`): every packet a receiver takes is checked, so the checks
+    /// are on the path of every edge end at every step (5 % of a 1000-agent simulation's profile
+    /// as a chain of early returns). The named checks run only when this says no, to find the
+    /// reason, so a rejected packet gets the same [`PacketError`] as before.
+    #[inline]
+    fn well_formed_on_edge(&self, dim: usize, kind: PayloadKind, edge: u32) -> bool {
+        let mut ok = (self.version == PACKET_VERSION)
+            & (1..=MAX_DIM).contains(&dim)
+            & (self.dim as usize == dim)
+            & (self.kind == kind as u16)
+            & (self.reserved == 0)
+            & (self.edge == edge)
+            // A range check is false for NaN, so it also rejects what is not finite.
+            & (0.0..=MAX_TIME_S).contains(&self.t_send_s)
+            & (0.0..=MAX_ENERGY_J).contains(&self.energy_sent_j);
+        for (index, &value) in self.wave.iter().enumerate() {
+            ok &= if index < dim {
+                (-MAX_ABS_WAVE..=MAX_ABS_WAVE).contains(&value)
+            } else {
+                value == 0.0
+            };
+        }
+        ok
+    }
+
     /// Check every field for well-formedness; what [`WavePacket::decode`] applies.
     pub fn validate(&self) -> Result<(), PacketError> {
         if self.version != PACKET_VERSION {
@@ -216,8 +242,25 @@ impl WavePacket {
         Ok(())
     }
 
-    /// [`validate_for`](Self::validate_for) and also require `edge == expected_edge`.
+    /// [`validate_for`](Self::validate_for) and also require `edge == expected_edge`: what an
+    /// edge end applies to every packet it receives.
+    #[inline]
     pub fn validate_on_edge(
+        &self,
+        expected_dim: usize,
+        expected_kind: PayloadKind,
+        expected_edge: u32,
+    ) -> Result<(), PacketError> {
+        if self.well_formed_on_edge(expected_dim, expected_kind, expected_edge) {
+            return Ok(());
+        }
+        self.why_not_on_edge(expected_dim, expected_kind, expected_edge)
+    }
+
+    /// The first failed check of [`validate_on_edge`](Self::validate_on_edge), in its order.
+    #[cold]
+    #[inline(never)]
+    fn why_not_on_edge(
         &self,
         expected_dim: usize,
         expected_kind: PayloadKind,
@@ -417,6 +460,50 @@ mod tests {
         #[test]
         fn decode_never_panics(bytes in proptest::collection::vec(any::<u8>(), 0..120)) {
             let _ = WavePacket::decode(&bytes);
+        }
+
+        /// The branch-free check and the named checks agree on every packet: the same `Ok`, the
+        /// same first error.
+        #[test]
+        fn the_fast_check_agrees_with_the_named_checks(
+            version in 0u16..=2,
+            dim in 0u16..=7,
+            kind in 0u16..=3,
+            edge in 0u32..=2,
+            filled in 0usize..=6,
+            expected_dim in 0usize..=7,
+            expected_edge in 0u32..=2,
+            wave_kind in any::<bool>(),
+        ) {
+            // Mostly plausible headers and payloads, so that both outcomes are common.
+            let mut p = WavePacket::new(PayloadKind::Wave, 0, edge, 0, 1.5, &[0.0], 0.25);
+            p.version = version;
+            p.dim = dim;
+            p.kind = kind;
+            for k in 0..filled {
+                p.wave[k] = 0.5 - k as f64;
+            }
+            let want = if wave_kind { PayloadKind::Wave } else { PayloadKind::Coordinates };
+            // Compared as text: a NaN field in an error is not equal to itself.
+            let both = |q: &WavePacket| {
+                (
+                    format!("{:?}", q.validate_on_edge(expected_dim, want, expected_edge)),
+                    format!("{:?}", q.why_not_on_edge(expected_dim, want, expected_edge)),
+                )
+            };
+            let (fast, named) = both(&p);
+                prop_assert_eq!(fast, named);
+            // And with a field out of range or not finite.
+            for bad in [f64::NAN, -1.0, 2e12] {
+                let mut q = p;
+                q.energy_sent_j = bad;
+                let (fast, named) = both(&q);
+                prop_assert_eq!(fast, named);
+                let mut q = p;
+                q.wave[filled.min(MAX_DIM - 1)] = bad;
+                let (fast, named) = both(&q);
+                prop_assert_eq!(fast, named);
+            }
         }
 
         #[test]
