@@ -41,4 +41,97 @@ impl<const L: usize> MechanicalModel<L, L, L> for PointMass<L> {
     fn jacobian_dot(&self, _q: &Vector<L>, _q_dot: &Vector<L>) -> Matrix<L, L> {
         Matrix::zeros()
     }
+    /// `q_dot = p / m` without factoring `M = m I` at every call: the plant integrator asks for
+    /// it at each of its RK4 stages (8 per period at two substeps), and the general Cholesky was
+    /// a sixth of a point mass's step. In the plane (L = 2) this is the very arithmetic the
+    /// Cholesky solve of `m I` does (the factor `sqrt(m) I`, the forward and the back
+    /// substitution with its zero off-diagonal terms kept), so the result is the same to the
+    /// bit, signed zeros included; other dimensions, and a mass that is not a positive finite
+    /// number (which validation rules out), take the Cholesky itself.
+    #[inline]
+    fn velocity(&self, q: &Vector<L>, p: &Vector<L>) -> Vector<L> {
+        let m = self.mass;
+        if L != 2 || !(m > 0.0 && m.is_finite()) {
+            return self
+                .mass_matrix(q)
+                .cholesky()
+                .map(|c| c.solve(p))
+                .unwrap_or(*p);
+        }
+        // The factor's diagonal, and its off-diagonal entry 0 / sqrt(m).
+        let (s, l10) = (m.sqrt(), 0.0 / m.sqrt());
+        // Forward: y = L^-1 p (nalgebra: y0 = p0 / s, then p1 += (-y0) l10, y1 = p1 / s).
+        let y0 = p[0] / s;
+        let y1 = ((-y0) * l10 + p[1]) / s;
+        // Back: x = L^-T y (x1 = (y1 - empty dot) / s; the dot of one term starts at 0).
+        let x1 = (y1 - 0.0) / s;
+        let x0 = (y0 - (0.0 + l10 * x1)) / s;
+        let mut v = *p;
+        v[0] = x0;
+        v[1] = x1;
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shortcut gives the Cholesky solve's bits for masses and momenta of every kind:
+    /// large, small, negative, zeros of both signs, not finite.
+    #[test]
+    fn velocity_is_the_cholesky_solve_to_the_bit() {
+        let values = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.1,
+            -0.3,
+            1e-300,
+            -2.5e-310,
+            7.3e12,
+            -4e200,
+            1.0 / 3.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        let masses = [
+            1.0,
+            0.5,
+            2.0,
+            3.7,
+            1e-3,
+            1e9,
+            0.0,
+            -1.0,
+            f64::INFINITY,
+            f64::NAN,
+        ];
+        for mass in masses {
+            let model = PointMass::<2> { mass };
+            let q = Vector::<2>::zeros();
+            for &a in &values {
+                for &b in &values {
+                    let p = Vector::<2>::new(a, b);
+                    let want = model
+                        .mass_matrix(&q)
+                        .cholesky()
+                        .map(|c| c.solve(&p))
+                        .unwrap_or(p);
+                    let got = model.velocity(&q, &p);
+                    for i in 0..2 {
+                        assert_eq!(
+                            got[i].to_bits(),
+                            want[i].to_bits(),
+                            "mass {mass}, p = ({a}, {b}), entry {i}: {} against {}",
+                            got[i],
+                            want[i]
+                        );
+                    }
+                }
+            }
+        }
+    }
 }
