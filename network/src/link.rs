@@ -324,6 +324,54 @@ impl Link {
         self.in_flight.peek().map(|top| (top.due_s, &top.packet))
     }
 
+    /// [`Link::send`] of `packet` at `t_send_s`, then [`Link::deliver_due`] at `t_now_s`, with
+    /// the same counts, energies and deliveries. When the link is empty and draws nothing (a
+    /// constant delay, lossless: every link of a large simulation) and the packet is due by
+    /// `t_now_s` (a delay of one period), it goes straight to `deliver` without being queued:
+    /// the simulator's pass sends each peer's packet and delivers it at the next step in one
+    /// go, and the copy into the queue and out again was a tenth of a 1000-agent ring's profile.
+    pub fn send_then_deliver_due(
+        &mut self,
+        packet: &WavePacket,
+        t_send_s: f64,
+        t_now_s: f64,
+        deliver: impl FnMut(&WavePacket),
+    ) -> usize {
+        if self.rng.is_some() || self.in_flight.len() > 0 {
+            self.send(packet, t_send_s);
+            return self.deliver_due(t_now_s, deliver);
+        }
+        self.pass_through(packet, t_send_s, t_now_s, deliver)
+    }
+
+    /// [`Link::send_then_deliver_due`] on a link that is empty and draws nothing.
+    fn pass_through(
+        &mut self,
+        packet: &WavePacket,
+        t_send_s: f64,
+        t_now_s: f64,
+        mut deliver: impl FnMut(&WavePacket),
+    ) -> usize {
+        // What `send` counts.
+        let energy_j = self.packet_energy_j(packet);
+        self.stats.packets_sent += 1;
+        self.stats.energy_sent_j += energy_j;
+        let due_s = t_send_s + self.delay.delay_at(t_send_s);
+        // `deliver_due`'s test, negated as there (a NaN due time is due).
+        if due_s > t_now_s + DELIVERY_TOLERANCE_S {
+            // Not due yet: queued as `send` would (the queue is empty, so below capacity), and
+            // nothing else is in flight to deliver.
+            self.push(due_s, energy_j, false, packet);
+            return 0;
+        }
+        // What `push` and then `deliver_due` count; `packets_in_flight` goes up and down by one.
+        self.order += 1;
+        self.stats.packets_delivered += 1;
+        self.stats.energy_delivered_j += energy_j;
+        deliver(packet);
+        1
+    }
+
     /// Hand every packet due by `t_now_s` to `deliver`, earliest first. Returns how many.
     pub fn deliver_due(&mut self, t_now_s: f64, mut deliver: impl FnMut(&WavePacket)) -> usize {
         let mut n = 0;
@@ -410,6 +458,61 @@ mod tests {
             );
         }
         assert!(link.stats().packets_overflow > 0 && link.stats().packets_duplicated > 0);
+    }
+
+    /// Sending and delivering in one call counts, charges and hands over what `send` then
+    /// `deliver_due` do, on links that pass packets through and on links that queue them.
+    #[test]
+    fn send_then_deliver_due_is_send_and_deliver_due() {
+        let ts = 1e-3;
+        let make = || {
+            [
+                Link::one_period(ts),
+                Link::new(DelayModel::constant(3.5e-3), LossModel::None, 1, ts, 64),
+                Link::new(
+                    DelayModel::constant(ts),
+                    LossModel::Bernoulli { p: 0.2 },
+                    5,
+                    ts,
+                    64,
+                ),
+                Link::one_period(ts).with_reorder(Reorder {
+                    probability: 0.3,
+                    max_extra_s: 4e-3,
+                }),
+            ]
+        };
+        let wave = |seq: u64, t: f64| {
+            WavePacket::new(
+                PayloadKind::Wave,
+                0,
+                0,
+                seq,
+                t,
+                &[0.1 * seq as f64, -0.2],
+                0.0,
+            )
+        };
+        for (mut a, mut b) in make().into_iter().zip(make()) {
+            let (mut got_a, mut got_b) = (Vec::new(), Vec::new());
+            for k in 1..300u64 {
+                let (t_before, t) = ((k - 1) as f64 * ts, k as f64 * ts);
+                let p = wave(k, t_before);
+                // Now and then nothing to send, as a slower sender between its steps.
+                if k % 7 == 0 {
+                    a.deliver_due(t, |q| got_a.push(q.seq));
+                    b.deliver_due(t, |q| got_b.push(q.seq));
+                    continue;
+                }
+                a.send(&p, t_before);
+                let na = a.deliver_due(t, |q| got_a.push(q.seq));
+                let nb = b.send_then_deliver_due(&p, t_before, t, |q| got_b.push(q.seq));
+                assert_eq!(na, nb);
+            }
+            assert_eq!(got_a, got_b);
+            assert_eq!(a.stats(), b.stats());
+            assert_eq!(a.in_flight(), b.in_flight());
+        }
     }
 
     #[test]

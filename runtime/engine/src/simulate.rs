@@ -175,24 +175,31 @@ impl Pass<'_> {
         let (k, t) = (self.k, self.t_s);
         *fault = None;
         ends.out.fill(None);
+        // What the peers sent at step k - 1 enters the links at its send time, after the links
+        // delivered at k - 1 (as an agent process sends after it received).
+        let t_before = k.saturating_sub(1) as f64 * self.ts;
+        let sent_before = |peer: usize| (k > 0).then(|| self.sent_before[peer].as_ref()).flatten();
         if k > 0 {
-            // What the peers sent at step k - 1 enters the links at its send time, after the
-            // links delivered at k - 1 (as an agent process sends after it received).
-            let t_before = (k - 1) as f64 * self.ts;
-            for (link, &peer) in ends.inbound.iter_mut().zip(ends.peer) {
-                if let Some(p) = &self.sent_before[peer] {
-                    link.send(p, t_before);
-                }
-            }
             node.agent.advance(self.ts);
         }
         if let Err(f) = node.measure(k) {
             *fault = Some(Fault::Measure(f));
+            for (link, &peer) in ends.inbound.iter_mut().zip(ends.peer) {
+                if let Some(p) = sent_before(peer) {
+                    link.send(p, t_before);
+                }
+            }
             return true;
         }
         *z = node.agent.z();
-        for (link, end) in ends.inbound.iter_mut().zip(node.ends.iter_mut()) {
-            link.deliver_due(t, |p| end.receive(p));
+        // Each inbound link takes the peer's packet and delivers what is due in one call (the
+        // plant's advance and the measurement touch no link or end, so sending after them is
+        // the same as before them; a failed measurement sends only, above).
+        for ((link, &peer), end) in ends.inbound.iter_mut().zip(ends.peer).zip(&mut node.ends) {
+            match sent_before(peer) {
+                Some(p) => link.send_then_deliver_due(p, t_before, t, |p| end.receive(p)),
+                None => link.deliver_due(t, |p| end.receive(p)),
+            };
         }
         let mut j = 0;
         let (ticks, out) = (ends.ticks, ends.out);
@@ -599,10 +606,10 @@ impl Stepping<'_> {
 
 /// Runs `scenario` to the end, feeding every sample to `observers`.
 ///
-/// Each control step is one pass over the nodes, every node on its own: the packets its peers
-/// sent at the previous step enter its inbound links, its plant moves on by one period, it
-/// measures, its inbound links deliver what is due, its ends step (the packets they send are
-/// kept for the next pass) and it commands its input. A node reads nothing another node writes
+/// Each control step is one pass over the nodes, every node on its own: its plant moves on by
+/// one period, it measures, the packets its peers sent at the previous step enter its inbound
+/// links and the links deliver what is due, its ends step (the packets they send are kept for
+/// the next pass) and it commands its input. A node reads nothing another node writes
 /// in the same pass (the peers' packets are those of the previous pass), so the pass runs on
 /// several threads ([`SimOptions::threads`]) with the same floating-point operations as on one:
 /// the result is bit-identical for every thread count. Per link the operations come in the
