@@ -481,6 +481,33 @@ impl Stepping<'_> {
         }
     }
 
+    /// The bookkeeping of step `k` for every edge and then every agent, on the pool (the run's
+    /// loop is on it): [`RunStats::edges_in_parallel`] and [`RunStats::agents_in_parallel`], the
+    /// same result as the loops of [`Stepping::run`] with observers.
+    fn books_in_parallel(&mut self, k: u64, t: f64, potentials: &mut [f64]) {
+        let (scenario, ends, z) = (self.scenario, &*self.ends, &*self.z);
+        self.stats.edges_in_parallel(k, t, potentials, |e| {
+            let spec = &scenario.edges[e];
+            let [xa, xb] = ends.edge[e];
+            let end = |agent: usize, x: usize| EndSample {
+                z: z[agent],
+                energy_in_j: ends.ticks[x].energy_in_j,
+            };
+            [end(spec.a, xa), end(spec.b, xb)]
+        });
+        let ticks = &*self.agent_ticks;
+        self.stats.agents_in_parallel(|i| {
+            let a = &ticks[i];
+            AgentStep {
+                z: z[i],
+                tau: &a.tau[..a.m],
+                singular: a.singular,
+                storage_j: a.storage_j,
+                leader_potential_j: a.leader_potential_j,
+            }
+        });
+    }
+
     /// Steps `0 ..= steps`; returns the agent that stopped the run, at which step, and its fault.
     fn run(
         &mut self,
@@ -496,6 +523,12 @@ impl Stepping<'_> {
         // Whether the last pass's packets still go into the links (not after a failed
         // measurement: nothing was sent at that step).
         let mut send_last = true;
+        // The bookkeeping on the pool: only without observers (they take the samples in order
+        // on this thread, and then the loop is not on the pool) and for a step without a fault
+        // (a command fault stops the books at that agent).
+        let parallel_books = self.pool.is_some() && observers.is_empty() && !self.want_links;
+        let edges = self.scenario.edges.len();
+        let mut potentials = vec![0.0; if parallel_books { edges } else { 0 }];
         'steps: for k in 0..=self.steps {
             let t = k as f64 * self.ts;
             std::mem::swap(&mut sent, &mut sent_before);
@@ -520,6 +553,14 @@ impl Stepping<'_> {
                 break 'steps;
             }
             self.stats.begin_step();
+            if parallel_books && !failed {
+                self.books_in_parallel(k, t, &mut potentials);
+                self.stats.end_step(true);
+                if k == self.steps {
+                    break;
+                }
+                continue;
+            }
             for (e, spec) in self.scenario.edges.iter().enumerate() {
                 let [xa, xb] = self.ends.edge[e];
                 let (ta, tb) = (&self.ends.ticks[xa], &self.ends.ticks[xb]);
@@ -615,7 +656,8 @@ impl Stepping<'_> {
 /// the result is bit-identical for every thread count. Per link the operations come in the
 /// same order as in the agent processes of `coop run` (deliver at `t_k`, then send at `t_k`).
 /// The bookkeeping and the observers then take the step's edges and agents in index order, on
-/// the calling thread.
+/// the calling thread; without observers, the bookkeeping's per-edge and per-agent terms are
+/// on the pool too, with their sums in index order.
 pub fn run(
     scenario: &Scenario,
     options: &SimOptions,

@@ -8,7 +8,9 @@
 //! what makes a lock-step run equal the simulator to the bit.
 //!
 //! Per control step `k`: [`RunStats::begin_step`], [`RunStats::edge`] for every edge in edge
-//! order, [`RunStats::agent`] for every agent in index order, [`RunStats::end_step`].
+//! order, [`RunStats::agent`] for every agent in index order, [`RunStats::end_step`]. The
+//! simulator of many agents may take the edges and then the agents at once on a thread pool
+//! ([`RunStats::edges_in_parallel`], [`RunStats::agents_in_parallel`]), with the same result.
 
 use crate::agent::V2;
 use crate::node;
@@ -16,6 +18,7 @@ use crate::summary::{AgentSummary, EdgeSummary, EnergySummary, LinkSummary, Loop
 use coop_agents::potentials::EdgePotential;
 use coop_network::{ChannelLedger, Coupling, EndCounters};
 use coop_scenario::{Method, PotentialSpec, Scenario};
+use rayon::prelude::*;
 
 /// The error thresholds of the summary (m): "below 1 cm" and "below 1 mm".
 const CM: f64 = 0.01;
@@ -33,6 +36,58 @@ struct EdgeRun {
     error: f64,
 }
 
+impl EdgeRun {
+    /// This edge's part of [`RunStats::edge`]: its channel energy, error and thresholds; returns
+    /// its potential (IDA-PBC: the caller adds it to `H_d`), `E_ch(k)` and the error.
+    fn step(
+        &mut self,
+        method: Method,
+        agents: &[AgentRun],
+        k: u64,
+        t_s: f64,
+        a: &EndSample,
+        b: &EndSample,
+    ) -> (Option<f64>, f64, f64) {
+        self.add_channel_energy(method, agents, k, Some(a), Some(b));
+        // Consensus error on the true coordinates, eq. 5; for IDA-PBC also the edge potential.
+        let err_vec = a.z - b.z + self.z_star;
+        let potential =
+            (method == Method::IdaPbc).then(|| EdgePotential::value(&self.coupling, &err_vec));
+        let err = err_vec.norm();
+        self.error = err;
+        if err >= CM {
+            self.last_above_cm = Some(t_s);
+        }
+        if err >= MM {
+            self.last_above_mm = Some(t_s);
+        }
+        (potential, self.ledger.energy_j(), err)
+    }
+
+    /// r-PBC: adds to `E_ch` the energy of the ends given that sampled at `k`.
+    fn add_channel_energy(
+        &mut self,
+        method: Method,
+        agents: &[AgentRun],
+        k: u64,
+        a: Option<&EndSample>,
+        b: Option<&EndSample>,
+    ) {
+        if method != Method::RPbc {
+            return;
+        }
+        let acts = |agent: usize| k.is_multiple_of(agents[agent].every);
+        let mut energy_j = 0.0;
+        if let Some(a) = a.filter(|_| acts(self.a)) {
+            energy_j += a.energy_in_j;
+        }
+        if let Some(b) = b.filter(|_| acts(self.b)) {
+            energy_j += b.energy_in_j;
+        }
+        self.ledger.add(energy_j);
+    }
+}
+
 struct AgentRun {
     every: u64,
     path: f64,
@@ -40,6 +95,26 @@ struct AgentRun {
     max_tau: Vec<f64>,
     singular: u64,
 }
+
+impl AgentRun {
+    /// This agent's part of [`RunStats::agent`] (all but `H_d`).
+    fn step(&mut self, s: &AgentStep<'_>) {
+        if let Some(last) = self.last_z {
+            self.path += (s.z - last).norm();
+        }
+        self.last_z = Some(s.z);
+        for (m, tau) in self.max_tau.iter_mut().enumerate() {
+            if let Some(t) = s.tau.get(m) {
+                *tau = tau.max(t.abs());
+            }
+        }
+        self.singular += u64::from(s.singular);
+    }
+}
+
+/// Edges or agents per parallel task of the bookkeeping: tens of nanoseconds each, so a task
+/// of this many is worth handing to a thread.
+const ITEMS_PER_TASK: usize = 256;
 
 /// One edge end at one step, as [`RunStats::edge`] needs it.
 #[derive(Clone, Copy, Debug, Default)]
@@ -143,22 +218,41 @@ impl RunStats {
     /// the ends that sampled at `k` to `E_ch` (r-PBC), the edge potential to `H_d` (IDA-PBC),
     /// and updates the error thresholds. Returns `(E_ch(k), error)` (J, m).
     pub fn edge(&mut self, e: usize, k: u64, t_s: f64, a: &EndSample, b: &EndSample) -> (f64, f64) {
-        self.add_channel_energy(e, k, Some(a), Some(b));
-        let edge = &mut self.edges[e];
-        // Consensus error on the true coordinates, eq. 5; for IDA-PBC also the edge potential.
-        let err_vec = a.z - b.z + edge.z_star;
-        if self.method == Method::IdaPbc {
-            self.hd += EdgePotential::value(&edge.coupling, &err_vec);
+        let (method, agents) = (self.method, &self.agents);
+        let (potential, ledger_j, err) = self.edges[e].step(method, agents, k, t_s, a, b);
+        if let Some(v) = potential {
+            self.hd += v;
         }
-        let err = err_vec.norm();
-        edge.error = err;
-        if err >= CM {
-            edge.last_above_cm = Some(t_s);
+        (ledger_j, err)
+    }
+
+    /// [`RunStats::edge`] for every edge in edge order, each with its ends from `ends(e)`, the
+    /// edges' own terms on the current rayon pool: the same operations on every edge, and the
+    /// edge potentials (kept in `potentials`, one per edge) added to `H_d` in edge order after,
+    /// so the result is the same to the bit. At many edges the serial bookkeeping was the part
+    /// of a step two threads did not share.
+    pub fn edges_in_parallel(
+        &mut self,
+        k: u64,
+        t_s: f64,
+        potentials: &mut [f64],
+        ends: impl Fn(usize) -> [EndSample; 2] + Sync,
+    ) {
+        let (method, agents) = (self.method, &self.agents);
+        self.edges
+            .par_iter_mut()
+            .zip(potentials.par_iter_mut())
+            .enumerate()
+            .with_min_len(ITEMS_PER_TASK)
+            .for_each(|(e, (edge, v))| {
+                let [a, b] = ends(e);
+                *v = edge.step(method, agents, k, t_s, &a, &b).0.unwrap_or(0.0);
+            });
+        if method == Method::IdaPbc {
+            for v in potentials.iter() {
+                self.hd += v;
+            }
         }
-        if err >= MM {
-            edge.last_above_mm = Some(t_s);
-        }
-        (edge.ledger.energy_j(), err)
     }
 
     /// Edge `e` at control step `k` with a sample from only one of its ends (real time: the
@@ -183,19 +277,7 @@ impl RunStats {
         a: Option<&EndSample>,
         b: Option<&EndSample>,
     ) {
-        if self.method != Method::RPbc {
-            return;
-        }
-        let acts = |agent: usize| k.is_multiple_of(self.agents[agent].every);
-        let edge = &self.edges[e];
-        let mut energy_j = 0.0;
-        if let Some(a) = a.filter(|_| acts(edge.a)) {
-            energy_j += a.energy_in_j;
-        }
-        if let Some(b) = b.filter(|_| acts(edge.b)) {
-            energy_j += b.energy_in_j;
-        }
-        self.edges[e].ledger.add(energy_j);
+        self.edges[e].add_channel_energy(self.method, &self.agents, k, a, b);
     }
 
     /// Agent `i` after its command at this step. A `held` sample (a slower agent between its
@@ -206,17 +288,23 @@ impl RunStats {
         if held {
             return;
         }
-        let st = &mut self.agents[i];
-        if let Some(last) = st.last_z {
-            st.path += (s.z - last).norm();
+        self.agents[i].step(s);
+    }
+
+    /// [`RunStats::agent`] (not held) for every agent in index order, each from `step(i)`, the
+    /// agents' own terms on the current rayon pool and their parts of `H_d` added in index
+    /// order after: the same result to the bit, as [`RunStats::edges_in_parallel`].
+    pub fn agents_in_parallel<'s>(&mut self, step: impl Fn(usize) -> AgentStep<'s> + Sync) {
+        self.agents
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(ITEMS_PER_TASK)
+            .for_each(|(i, st)| st.step(&step(i)));
+        for i in 0..self.agents.len() {
+            let s = step(i);
+            self.hd += s.leader_potential_j;
+            self.hd += s.storage_j;
         }
-        st.last_z = Some(s.z);
-        for (m, tau) in st.max_tau.iter_mut().enumerate() {
-            if let Some(t) = s.tau.get(m) {
-                *tau = tau.max(t.abs());
-            }
-        }
-        st.singular += u64::from(s.singular);
     }
 
     /// End the step; `complete` when every agent's part of `H_d` was added.
