@@ -315,7 +315,9 @@ impl DelayModel {
         DelayModel::Constant { delay_s }
     }
 
-    /// `T(t_send_s)`; called once per sent packet, with non-decreasing send times.
+    /// `T(t_send_s)`; called once per sent packet, with non-decreasing send times. Inlined: the
+    /// constant delay of most links is one load.
+    #[inline]
     pub fn delay_at(&mut self, t_send_s: f64) -> f64 {
         match self {
             DelayModel::Constant { delay_s } => *delay_s,

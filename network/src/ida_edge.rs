@@ -95,6 +95,7 @@ impl<const L: usize, P: EdgePotential<L>> IdaEdgeSide<L, P> {
     }
 
     /// Take one arrived packet (kind [`PayloadKind::Coordinates`]); invalid ones are counted.
+    #[inline]
     pub fn receive(&mut self, packet: &WavePacket) {
         self.stats.packets_received += 1;
         let check = packet.validate_on_edge(L, PayloadKind::Coordinates, self.edge);
@@ -115,7 +116,10 @@ impl<const L: usize, P: EdgePotential<L>> IdaEdgeSide<L, P> {
         }
     }
 
-    /// Control step `k` at time `t_s` (s) with local coordinates `z_i`.
+    /// Control step `k` at time `t_s` (s) with local coordinates `z_i`. Inlined: a simulator
+    /// steps many of these per period, and the step returned through memory and read back at
+    /// once stalled the load (8 % of a 1000-agent ring's profile in the caller).
+    #[inline]
     pub fn step(&mut self, k: u64, t_s: f64, z_i: &Vector<L>) -> IdaEdgeStep<L> {
         let fresh = if let Some((seq, z)) = self.pending.take() {
             self.last_seq = Some(seq);

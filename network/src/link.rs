@@ -330,6 +330,7 @@ impl Link {
     /// `t_now_s` (a delay of one period), it goes straight to `deliver` without being queued:
     /// the simulator's pass sends each peer's packet and delivers it at the next step in one
     /// go, and the copy into the queue and out again was a tenth of a 1000-agent ring's profile.
+    #[inline]
     pub fn send_then_deliver_due(
         &mut self,
         packet: &WavePacket,
@@ -345,6 +346,7 @@ impl Link {
     }
 
     /// [`Link::send_then_deliver_due`] on a link that is empty and draws nothing.
+    #[inline]
     fn pass_through(
         &mut self,
         packet: &WavePacket,

@@ -130,6 +130,7 @@ impl WavePacket {
     ///
     /// # Panics
     /// If `payload.len()` is 0 or above [`MAX_DIM`]: a programming error, not input.
+    #[inline]
     pub fn new(
         kind: PayloadKind,
         sender: u32,

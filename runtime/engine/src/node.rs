@@ -131,6 +131,7 @@ impl End {
         })
     }
 
+    #[inline]
     pub fn receive(&mut self, packet: &WavePacket) {
         match &mut self.side {
             EndSide::Rpbc(s) => s.receive(packet),
@@ -153,7 +154,11 @@ impl End {
         }
     }
 
-    /// One step with this agent's output `y`; returns the tick and the packet to send.
+    /// One step with this agent's output `y`; returns the tick and the packet to send. Inlined
+    /// into [`Node::exchange`], with the edge side's step: returned through memory and read
+    /// back at once, the step's result stalled the loads (a sixth of a 1000-agent ring's
+    /// profile in `End::step` and `Node::exchange`).
+    #[inline]
     pub fn step(&mut self, k: u64, t_s: f64, y: &V2) -> (EndTick, Option<WavePacket>) {
         match &mut self.side {
             EndSide::Rpbc(side) => {

@@ -38,7 +38,9 @@ struct EdgeRun {
 
 impl EdgeRun {
     /// This edge's part of [`RunStats::edge`]: its channel energy, error and thresholds; returns
-    /// its potential (IDA-PBC: the caller adds it to `H_d`), `E_ch(k)` and the error.
+    /// its potential (IDA-PBC: the caller adds it to `H_d`), `E_ch(k)` and the error. Inlined:
+    /// a tuple returned through memory and read back at once stalls the load.
+    #[inline]
     fn step(
         &mut self,
         method: Method,
@@ -98,6 +100,7 @@ struct AgentRun {
 
 impl AgentRun {
     /// This agent's part of [`RunStats::agent`] (all but `H_d`).
+    #[inline]
     fn step(&mut self, s: &AgentStep<'_>) {
         if let Some(last) = self.last_z {
             self.path += (s.z - last).norm();
