@@ -12,7 +12,7 @@
 //! simulator of many agents may take the edges and then the agents at once on a thread pool
 //! ([`RunStats::edges_in_parallel`], [`RunStats::agents_in_parallel`]), with the same result.
 
-use crate::agent::V2;
+use crate::agent::{MAX_N, V2};
 use crate::node;
 use crate::summary::{AgentSummary, EdgeSummary, EnergySummary, LinkSummary, LoopSummary, Summary};
 use coop_agents::potentials::EdgePotential;
@@ -94,7 +94,10 @@ struct AgentRun {
     every: u64,
     path: f64,
     last_z: Option<V2>,
-    max_tau: Vec<f64>,
+    /// The largest `|tau_j|`, `j < inputs`: inline, since a vector of its own was a cache miss
+    /// per agent and step at many agents.
+    max_tau: [f64; MAX_N],
+    inputs: usize,
     singular: u64,
 }
 
@@ -106,7 +109,7 @@ impl AgentRun {
             self.path += (s.z - last).norm();
         }
         self.last_z = Some(s.z);
-        for (m, tau) in self.max_tau.iter_mut().enumerate() {
+        for (m, tau) in self.max_tau[..self.inputs].iter_mut().enumerate() {
             if let Some(t) = s.tau.get(m) {
                 *tau = tau.max(t.abs());
             }
@@ -202,7 +205,9 @@ impl RunStats {
                     every: a.every.max(1),
                     path: 0.0,
                     last_z: None,
-                    max_tau: vec![0.0; a.model.dims().1],
+                    max_tau: [0.0; MAX_N],
+                    // Every model has at most MAX_N inputs (the agents' signals hold that many).
+                    inputs: a.model.dims().1.min(MAX_N),
                     singular: 0,
                 })
                 .collect(),
@@ -363,7 +368,7 @@ impl RunStats {
                         z_final: a.z,
                         q_final: a.q.to_vec(),
                         path_length_m: st.path,
-                        max_abs_tau: st.max_tau.clone(),
+                        max_abs_tau: st.max_tau[..st.inputs].to_vec(),
                         singular_steps: st.singular,
                     }
                 })
