@@ -51,16 +51,21 @@ impl Ord for InFlight {
 }
 
 /// The queue: `inline_len` packets in due order in the ring `inline` from `inline_head` while
-/// `heap` is empty, else everything in `heap`.
+/// `heap` is empty, else everything in `heap`. `repr(C)`, the inline packets last: the link
+/// prefetches only what comes before them ([`InFlightQueue::HEADER_BYTES`]).
 #[derive(Clone, Debug)]
+#[repr(C)]
 pub(crate) struct InFlightQueue {
-    inline: [Option<InFlight>; INLINE],
     inline_head: usize,
     inline_len: usize,
     heap: BinaryHeap<InFlight>,
+    inline: [Option<InFlight>; INLINE],
 }
 
 impl InFlightQueue {
+    /// Bytes before the inline packets: what [`InFlightQueue::len`] reads.
+    pub const HEADER_BYTES: usize = std::mem::offset_of!(InFlightQueue, inline);
+
     pub fn new() -> Self {
         Self {
             inline: [None; INLINE],

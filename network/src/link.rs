@@ -71,27 +71,36 @@ impl LinkStats {
 }
 
 /// One directed link `from -> to`. Fully determined by its models and seed.
+///
+/// `repr(C)`: the fields are laid out in the order written, those a send and a delivery read on
+/// a link that is empty and draws nothing first (the generator's absence, the delay, the packet
+/// period, the counters, the queue's length), up to [`Link::HOT_BYTES`]; then the packets kept
+/// inline and what only a queued, drawn or dropped packet reads. A simulation of many links
+/// prefetches only the first part ([`Link::prefetch`]): the whole link is about nine cache
+/// lines, the first part three or four.
 #[derive(Clone, Debug)]
+#[repr(C)]
 pub struct Link {
-    delay: DelayModel,
-    loss: LossModel,
-    reorder: Option<Reorder>,
-    duplicate: Option<Duplicate>,
-    /// Seeds `rng` when a model that draws is added.
-    seed: u64,
     /// Only on a link that draws (loss, reordering, duplication): boxed, it is most of a link's
     /// size and a lossless link never touches it.
     rng: Option<Box<ChaCha8Rng>>,
-    /// Inline while packets leave in the order they came (`in_flight.rs`), else a heap.
+    delay: DelayModel,
+    packet_period_s: f64,
+    order: u64,
+    stats: LinkStats,
+    /// Inline while packets leave in the order they came (`in_flight.rs`), else a heap; its
+    /// length first, its inline packets last.
     in_flight: InFlightQueue,
     capacity: usize,
     /// Slots the heap takes at the first packet it holds: what a constant delay can hold at the
     /// sender's period (`delay / period + 2`), else the whole capacity, so that the heap never
     /// grows while the run goes on. It doubles (up to `capacity`) if ever full.
     first_slots: usize,
-    order: u64,
-    packet_period_s: f64,
-    stats: LinkStats,
+    loss: LossModel,
+    reorder: Option<Reorder>,
+    duplicate: Option<Duplicate>,
+    /// Seeds `rng` when a model that draws is added.
+    seed: u64,
 }
 
 impl Link {
@@ -212,11 +221,18 @@ impl Link {
         &self.stats
     }
 
-    /// Hints that this link will be used soon ([`crate::prefetch`]): its fields, with the
-    /// packets it holds inline. (Not its heap: its address would have to be read from the link,
-    /// a miss of its own; a link of constant delay without reordering never uses the heap.)
+    /// Bytes from the start of a link that a send and a delivery on an empty link that draws
+    /// nothing read (the layout is `repr(C)`, in field order): up to the queue's inline packets.
+    pub const HOT_BYTES: usize =
+        std::mem::offset_of!(Link, in_flight) + InFlightQueue::HEADER_BYTES;
+
+    /// Hints that this link will be used soon ([`crate::prefetch`]): the fields a send and a
+    /// delivery read ([`Link::HOT_BYTES`]). Not the packets it holds inline or its heap: a link
+    /// of one period's delay hands each packet straight through
+    /// ([`Link::send_then_deliver_due`]) and never touches them, and prefetching the whole link
+    /// was twice the lines.
     pub fn prefetch(&self) {
-        crate::prefetch::prefetch(self, usize::MAX);
+        crate::prefetch::prefetch(self, Self::HOT_BYTES);
     }
 
     /// Packets in flight now.

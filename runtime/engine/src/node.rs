@@ -16,14 +16,20 @@ use coop_scenario::{EdgeSpec, Method, PotentialSpec, Scenario};
 
 /// This node's end of one edge.
 // Not boxed: a node steps every end every period, and the r-PBC side (its playout buffer and
-// reconstruction state inline) is the common case.
+// reconstruction state inline) is the common case. `repr(u8)`: the tag comes first and each
+// side right after it, so an IDA-PBC end's bytes are one range from the end's start
+// ([`End::used_bytes`]), whatever niche the compiler would have picked.
 #[allow(clippy::large_enum_variant)]
+#[repr(u8)]
 pub enum EndSide {
     Rpbc(RpbcEdgeSide<2, Coupling<2>>),
     Ida(IdaEdgeSide<2, Coupling<2>>),
 }
 
 /// An edge end: which edge, which slot (0 = the lower id `a`, 1 = `b`), and the side object.
+/// `repr(C)`, the indices first: with the side's tag and an IDA-PBC side right after them, the
+/// bytes such an end uses are one range from its start ([`End::used_bytes`]).
+#[repr(C)]
 pub struct End {
     pub edge: usize,
     pub slot: usize,
@@ -131,6 +137,28 @@ impl End {
         })
     }
 
+    /// Bytes from this end's start that hold its fields and its side (what a step reads): an
+    /// end is as large as its larger variant, the r-PBC side, so an IDA-PBC end's side fills
+    /// about half of it, and a simulation of many agents prefetches only that part.
+    pub fn used_bytes(&self) -> usize {
+        let start = self as *const Self as usize;
+        let end_of = |at: usize, bytes: usize| at + bytes - start;
+        let side = match &self.side {
+            EndSide::Rpbc(_) => return std::mem::size_of::<Self>(),
+            EndSide::Ida(s) => end_of(s as *const _ as usize, std::mem::size_of_val(s)),
+        };
+        [
+            side,
+            end_of(&self.edge as *const _ as usize, 8),
+            end_of(&self.slot as *const _ as usize, 8),
+            end_of(&self.peer as *const _ as usize, 8),
+        ]
+        .into_iter()
+        .max()
+        .unwrap_or(side)
+        .min(std::mem::size_of::<Self>())
+    }
+
     #[inline]
     pub fn receive(&mut self, packet: &WavePacket) {
         match &mut self.side {
@@ -212,6 +240,8 @@ pub struct Node {
     coop: V2,
     /// Leader potential 1/2 |z - z*|_B^2 this step (IDA-PBC), J.
     pub leader_potential_j: f64,
+    /// The most [`End::used_bytes`] of its ends: what a simulator prefetches of each.
+    end_bytes: usize,
 }
 
 impl Node {
@@ -250,9 +280,11 @@ impl Node {
             z_star: V2::new(l.z_star[0], l.z_star[1]),
             lambda: spec.rpbc.as_ref().map_or(1.0, |r| r.lambda),
         });
+        let end_bytes = ends.iter().map(End::used_bytes).max().unwrap_or(0);
         Ok(Self {
             index,
             agent,
+            end_bytes,
             ends,
             leader,
             method: scenario.method,
@@ -261,6 +293,11 @@ impl Node {
             coop: V2::zeros(),
             leader_potential_j: 0.0,
         })
+    }
+
+    /// Bytes of each of its ends a step reads, from the end's start ([`End::used_bytes`]).
+    pub fn end_bytes(&self) -> usize {
+        self.end_bytes
     }
 
     /// Whether control step `k` (of the scenario's period) is one of this agent's steps.
@@ -334,5 +371,41 @@ impl Node {
 
     pub fn output(&self) -> V2 {
         self.output
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::PathBuf;
+
+    fn scenario(name: &str) -> Scenario {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../../scenarios")
+            .join(format!("{name}.toml"));
+        coop_scenario::load(&path).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// An IDA-PBC end's used bytes hold its fields and its whole side, and are fewer than the
+    /// end's (sized for the r-PBC side); an r-PBC end's are all of it.
+    #[test]
+    fn used_bytes_cover_the_fields_and_the_side() {
+        let size = std::mem::size_of::<End>();
+        let ida = End::new(0, 0, &scenario("paper-s1-ida-two-arms")).expect("end");
+        let used = ida.used_bytes();
+        let start = &ida as *const End as usize;
+        let EndSide::Ida(side) = &ida.side else {
+            panic!("an IDA-PBC scenario");
+        };
+        let side_end = side as *const _ as usize + std::mem::size_of_val(side) - start;
+        assert!(
+            side_end <= used && used < size,
+            "{side_end} <= {used} < {size}"
+        );
+        for field in [&ida.edge as *const usize, &ida.slot, &ida.peer] {
+            assert!(field as usize + 8 - start <= used);
+        }
+        let rpbc = End::new(0, 0, &scenario("paper-s2-rpbc-two-arms")).expect("end");
+        assert_eq!(rpbc.used_bytes(), size);
     }
 }

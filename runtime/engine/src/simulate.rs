@@ -259,7 +259,9 @@ impl Block<'_> {
                 let ahead = i + PREFETCH_AHEAD;
                 let next = &self.nodes[ahead];
                 prefetch(&*next.agent, PREFETCH_AGENT_BYTES);
-                prefetch(&next.ends[..], usize::MAX);
+                for end in &next.ends {
+                    prefetch(end, next.end_bytes());
+                }
                 for link in &self.inbound[self.first[ahead] - x0..self.first[ahead + 1] - x0] {
                     link.prefetch();
                 }
