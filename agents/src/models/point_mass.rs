@@ -58,6 +58,18 @@ impl<const L: usize> MechanicalModel<L, L, L> for PointMass<L> {
                 .map(|c| c.solve(p))
                 .unwrap_or(*p);
         }
+        let mut v = *p;
+        if m == 1.0 {
+            // The normalised mass (the Elisa-3, every large generated network): the factor is
+            // 1 and dividing by 1 is exact for every number, so the same steps without the four
+            // divisions, which bound the integrator. (A separate path: with the divisions
+            // merely skipped by a test, the compiler computes them anyway and selects.)
+            let y0 = p[0];
+            let y1 = (-y0) * 0.0 + p[1];
+            v[0] = y0 - (0.0 + 0.0 * y1);
+            v[1] = y1;
+            return v;
+        }
         // The factor's diagonal, and its off-diagonal entry 0 / sqrt(m).
         let (s, l10) = (m.sqrt(), 0.0 / m.sqrt());
         // Forward: y = L^-1 p (nalgebra: y0 = p0 / s, then p1 += (-y0) l10, y1 = p1 / s).
@@ -65,9 +77,7 @@ impl<const L: usize> MechanicalModel<L, L, L> for PointMass<L> {
         let y1 = ((-y0) * l10 + p[1]) / s;
         // Back: x = L^-T y (x1 = (y1 - empty dot) / s; the dot of one term starts at 0).
         let x1 = (y1 - 0.0) / s;
-        let x0 = (y0 - (0.0 + l10 * x1)) / s;
-        let mut v = *p;
-        v[0] = x0;
+        v[0] = (y0 - (0.0 + l10 * x1)) / s;
         v[1] = x1;
         v
     }
