@@ -217,9 +217,10 @@ impl Pass<'_> {
     }
 }
 
-/// Nodes ahead of the one stepping whose blocks (agent, ends, inbound links) a pass asks the CPU
-/// to load ([`prefetch`]): far enough for a miss to memory (about 0.1-0.2 us) to finish while
-/// one node steps (about 0.5 us), near enough that the lines are still in cache when used.
+/// Nodes ahead of the one stepping whose blocks (agent, ends, inbound links, the packets their
+/// peers sent) a pass asks the CPU to load ([`prefetch`]): far enough for a miss to memory
+/// (about 0.1-0.2 us) to finish while one node steps (about 0.5 us), near enough that the
+/// lines are still in cache when used.
 const PREFETCH_AHEAD: usize = 2;
 
 /// Most of an agent a pass prefetches (B): a simulated agent (law, model, plant, signals) is a
@@ -262,8 +263,13 @@ impl Block<'_> {
                 for end in &next.ends {
                     prefetch(end, next.end_bytes());
                 }
-                for link in &self.inbound[self.first[ahead] - x0..self.first[ahead + 1] - x0] {
+                let ends = self.first[ahead] - x0..self.first[ahead + 1] - x0;
+                for (link, &peer) in self.inbound[ends.clone()].iter().zip(&self.peer[ends]) {
                     link.prefetch();
+                    // The packet the peer sent at the previous step: anywhere in the array on a
+                    // random graph, whose neighbours' indices are far apart (a third of its
+                    // pass waited on this load).
+                    prefetch(&pass.sent_before[peer], usize::MAX);
                 }
             }
             let (node, z) = (&mut self.nodes[i], &mut self.z[i]);
