@@ -489,22 +489,28 @@ impl Stepping<'_> {
         }
     }
 
-    /// The bookkeeping of step `k` for every edge and then every agent, on the pool (the run's
-    /// loop is on it): [`RunStats::edges_in_parallel`] and [`RunStats::agents_in_parallel`], the
-    /// same result as the loops of [`Stepping::run`] with observers.
-    fn books_in_parallel(&mut self, k: u64, t: f64, potentials: &mut [f64]) {
-        let (scenario, ends, z) = (self.scenario, &*self.ends, &*self.z);
-        self.stats.edges_in_parallel(k, t, potentials, |e| {
-            let spec = &scenario.edges[e];
-            let [xa, xb] = ends.edge[e];
-            let end = |agent: usize, x: usize| EndSample {
+    /// The bookkeeping of step `k` for every edge and then every agent without observers
+    /// ([`RunStats::edges_all`], [`RunStats::agents_all`]): on the pool when the run has one
+    /// (its loop is on it), the same result as the loops of [`Stepping::run`] with observers.
+    /// An edge's ends are read only for what the books need: the agents' `z` and, for r-PBC,
+    /// the energy the ends put in (at many edges each end's tick was a cache miss).
+    fn books(&mut self, k: u64, t: f64, potentials: &mut [f64]) {
+        let parallel = self.pool.is_some();
+        let (ends, z) = (&*self.ends, &*self.z);
+        let rpbc = self.scenario.method == coop_scenario::Method::RPbc;
+        self.stats.edges_all(k, t, potentials, parallel, |e, a, b| {
+            let end = |agent: usize, slot: usize| EndSample {
                 z: z[agent],
-                energy_in_j: ends.ticks[x].energy_in_j,
+                energy_in_j: if rpbc {
+                    ends.ticks[ends.edge[e][slot]].energy_in_j
+                } else {
+                    0.0
+                },
             };
-            [end(spec.a, xa), end(spec.b, xb)]
+            [end(a, 0), end(b, 1)]
         });
         let ticks = &*self.agent_ticks;
-        self.stats.agents_in_parallel(|i| {
+        self.stats.agents_all(parallel, |i| {
             let a = &ticks[i];
             AgentStep {
                 z: z[i],
@@ -531,12 +537,12 @@ impl Stepping<'_> {
         // Whether the last pass's packets still go into the links (not after a failed
         // measurement: nothing was sent at that step).
         let mut send_last = true;
-        // The bookkeeping on the pool: only without observers (they take the samples in order
-        // on this thread, and then the loop is not on the pool) and for a step without a fault
-        // (a command fault stops the books at that agent).
-        let parallel_books = self.pool.is_some() && observers.is_empty() && !self.want_links;
+        // The books in one go (on the pool if any): only without observers (they take the
+        // samples in order on this thread, and then the loop is not on the pool) and for a
+        // step without a fault (a command fault stops the books at that agent).
+        let fast_books = observers.is_empty() && !self.want_links;
         let edges = self.scenario.edges.len();
-        let mut potentials = vec![0.0; if parallel_books { edges } else { 0 }];
+        let mut potentials = vec![0.0; if fast_books { edges } else { 0 }];
         'steps: for k in 0..=self.steps {
             let t = k as f64 * self.ts;
             std::mem::swap(&mut sent, &mut sent_before);
@@ -561,8 +567,8 @@ impl Stepping<'_> {
                 break 'steps;
             }
             self.stats.begin_step();
-            if parallel_books && !failed {
-                self.books_in_parallel(k, t, &mut potentials);
+            if fast_books && !failed {
+                self.books(k, t, &mut potentials);
                 self.stats.end_step(true);
                 if k == self.steps {
                     break;

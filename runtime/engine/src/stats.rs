@@ -9,8 +9,8 @@
 //!
 //! Per control step `k`: [`RunStats::begin_step`], [`RunStats::edge`] for every edge in edge
 //! order, [`RunStats::agent`] for every agent in index order, [`RunStats::end_step`]. The
-//! simulator of many agents may take the edges and then the agents at once on a thread pool
-//! ([`RunStats::edges_in_parallel`], [`RunStats::agents_in_parallel`]), with the same result.
+//! simulator may take the edges and then the agents at once, on a thread pool or not
+//! ([`RunStats::edges_all`], [`RunStats::agents_all`]), with the same result.
 
 use crate::agent::{MAX_N, V2};
 use crate::node;
@@ -234,28 +234,38 @@ impl RunStats {
         (ledger_j, err)
     }
 
-    /// [`RunStats::edge`] for every edge in edge order, each with its ends from `ends(e)`, the
-    /// edges' own terms on the current rayon pool: the same operations on every edge, and the
-    /// edge potentials (kept in `potentials`, one per edge) added to `H_d` in edge order after,
-    /// so the result is the same to the bit. At many edges the serial bookkeeping was the part
-    /// of a step two threads did not share.
-    pub fn edges_in_parallel(
+    /// [`RunStats::edge`] for every edge in edge order, each with its ends from `ends(e, a, b)`
+    /// (`a`, `b`: its agents), the edges' own terms on the current rayon pool when `parallel`:
+    /// the same operations on every edge, and the edge potentials (kept in `potentials`, one
+    /// per edge) added to `H_d` in edge order after, so the result is the same to the bit on
+    /// any number of threads. At many edges the serial bookkeeping was the part of a step two
+    /// threads did not share. `ends` may leave `energy_in_j` zero for IDA-PBC, which does not
+    /// read it.
+    pub fn edges_all(
         &mut self,
         k: u64,
         t_s: f64,
         potentials: &mut [f64],
-        ends: impl Fn(usize) -> [EndSample; 2] + Sync,
+        parallel: bool,
+        ends: impl Fn(usize, usize, usize) -> [EndSample; 2] + Sync,
     ) {
         let (method, agents) = (self.method, &self.agents);
-        self.edges
-            .par_iter_mut()
-            .zip(potentials.par_iter_mut())
-            .enumerate()
-            .with_min_len(ITEMS_PER_TASK)
-            .for_each(|(e, (edge, v))| {
-                let [a, b] = ends(e);
-                *v = edge.step(method, agents, k, t_s, &a, &b).0.unwrap_or(0.0);
-            });
+        let one = |e: usize, edge: &mut EdgeRun, v: &mut f64| {
+            let [a, b] = ends(e, edge.a, edge.b);
+            *v = edge.step(method, agents, k, t_s, &a, &b).0.unwrap_or(0.0);
+        };
+        if parallel {
+            self.edges
+                .par_iter_mut()
+                .zip(potentials.par_iter_mut())
+                .enumerate()
+                .with_min_len(ITEMS_PER_TASK)
+                .for_each(|(e, (edge, v))| one(e, edge, v));
+        } else {
+            for (e, (edge, v)) in self.edges.iter_mut().zip(potentials.iter_mut()).enumerate() {
+                one(e, edge, v);
+            }
+        }
         if method == Method::IdaPbc {
             for v in potentials.iter() {
                 self.hd += v;
@@ -300,14 +310,20 @@ impl RunStats {
     }
 
     /// [`RunStats::agent`] (not held) for every agent in index order, each from `step(i)`, the
-    /// agents' own terms on the current rayon pool and their parts of `H_d` added in index
-    /// order after: the same result to the bit, as [`RunStats::edges_in_parallel`].
-    pub fn agents_in_parallel<'s>(&mut self, step: impl Fn(usize) -> AgentStep<'s> + Sync) {
-        self.agents
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(ITEMS_PER_TASK)
-            .for_each(|(i, st)| st.step(&step(i)));
+    /// agents' own terms on the current rayon pool when `parallel` and their parts of `H_d`
+    /// added in index order after: the same result to the bit, as [`RunStats::edges_all`].
+    pub fn agents_all<'s>(&mut self, parallel: bool, step: impl Fn(usize) -> AgentStep<'s> + Sync) {
+        if parallel {
+            self.agents
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(ITEMS_PER_TASK)
+                .for_each(|(i, st)| st.step(&step(i)));
+        } else {
+            for (i, st) in self.agents.iter_mut().enumerate() {
+                st.step(&step(i));
+            }
+        }
         for i in 0..self.agents.len() {
             let s = step(i);
             self.hd += s.leader_potential_j;
