@@ -489,16 +489,16 @@ impl Stepping<'_> {
         }
     }
 
-    /// The bookkeeping of step `k` for every edge and then every agent without observers
-    /// ([`RunStats::edges_all`], [`RunStats::agents_all`]): on the pool when the run has one
-    /// (its loop is on it), the same result as the loops of [`Stepping::run`] with observers.
-    /// An edge's ends are read only for what the books need: the agents' `z` and, for r-PBC,
-    /// the energy the ends put in (at many edges each end's tick was a cache miss).
+    /// The bookkeeping of step `k` for every edge and every agent without observers
+    /// ([`RunStats::step_all`]): on the pool when the run has one (its loop is on it), the same
+    /// result as the loops of [`Stepping::run`] with observers. An edge's ends are read only
+    /// for what the books need: the agents' `z` and, for r-PBC, the energy the ends put in (at
+    /// many edges each end's tick was a cache miss).
     fn books(&mut self, k: u64, t: f64, potentials: &mut [f64]) {
         let parallel = self.pool.is_some();
-        let (ends, z) = (&*self.ends, &*self.z);
+        let (ends, z, ticks) = (&*self.ends, &*self.z, &*self.agent_ticks);
         let rpbc = self.scenario.method == coop_scenario::Method::RPbc;
-        self.stats.edges_all(k, t, potentials, parallel, |e, a, b| {
+        let edge_ends = |e: usize, a: usize, b: usize| {
             let end = |agent: usize, slot: usize| EndSample {
                 z: z[agent],
                 energy_in_j: if rpbc {
@@ -508,9 +508,8 @@ impl Stepping<'_> {
                 },
             };
             [end(a, 0), end(b, 1)]
-        });
-        let ticks = &*self.agent_ticks;
-        self.stats.agents_all(parallel, |i| {
+        };
+        let agent_step = |i: usize| {
             let a = &ticks[i];
             AgentStep {
                 z: z[i],
@@ -519,7 +518,9 @@ impl Stepping<'_> {
                 storage_j: a.storage_j,
                 leader_potential_j: a.leader_potential_j,
             }
-        });
+        };
+        self.stats
+            .step_all(k, t, potentials, parallel, edge_ends, agent_step);
     }
 
     /// Steps `0 ..= steps`; returns the agent that stopped the run, at which step, and its fault.

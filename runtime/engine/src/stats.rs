@@ -9,8 +9,8 @@
 //!
 //! Per control step `k`: [`RunStats::begin_step`], [`RunStats::edge`] for every edge in edge
 //! order, [`RunStats::agent`] for every agent in index order, [`RunStats::end_step`]. The
-//! simulator may take the edges and then the agents at once, on a thread pool or not
-//! ([`RunStats::edges_all`], [`RunStats::agents_all`]), with the same result.
+//! simulator may take the edges and the agents at once, on a thread pool or not
+//! ([`RunStats::step_all`]), with the same result.
 
 use crate::agent::{MAX_N, V2};
 use crate::node;
@@ -44,13 +44,13 @@ impl EdgeRun {
     fn step(
         &mut self,
         method: Method,
-        agents: &[AgentRun],
+        every: &[u64],
         k: u64,
         t_s: f64,
         a: &EndSample,
         b: &EndSample,
     ) -> (Option<f64>, f64, f64) {
-        self.add_channel_energy(method, agents, k, Some(a), Some(b));
+        self.add_channel_energy(method, every, k, Some(a), Some(b));
         // Consensus error on the true coordinates, eq. 5; for IDA-PBC also the edge potential.
         let err_vec = a.z - b.z + self.z_star;
         let potential =
@@ -70,7 +70,7 @@ impl EdgeRun {
     fn add_channel_energy(
         &mut self,
         method: Method,
-        agents: &[AgentRun],
+        every: &[u64],
         k: u64,
         a: Option<&EndSample>,
         b: Option<&EndSample>,
@@ -78,7 +78,7 @@ impl EdgeRun {
         if method != Method::RPbc {
             return;
         }
-        let acts = |agent: usize| k.is_multiple_of(agents[agent].every);
+        let acts = |agent: usize| k.is_multiple_of(every[agent]);
         let mut energy_j = 0.0;
         if let Some(a) = a.filter(|_| acts(self.a)) {
             energy_j += a.energy_in_j;
@@ -91,7 +91,6 @@ impl EdgeRun {
 }
 
 struct AgentRun {
-    every: u64,
     path: f64,
     last_z: Option<V2>,
     /// The largest `|tau_j|`, `j < inputs`: inline, since a vector of its own was a cache miss
@@ -158,6 +157,8 @@ pub struct RunStats {
     period_s: f64,
     substeps: u32,
     agent_names: Vec<String>,
+    /// Each agent's control periods per step (1: every step).
+    every: Vec<u64>,
     edges: Vec<EdgeRun>,
     agents: Vec<AgentRun>,
     hd: f64,
@@ -197,12 +198,12 @@ impl RunStats {
             period_s: scenario.period_s,
             substeps: scenario.substeps,
             agent_names: scenario.agents.iter().map(|a| a.name.clone()).collect(),
+            every: scenario.agents.iter().map(|a| a.every.max(1)).collect(),
             edges,
             agents: scenario
                 .agents
                 .iter()
                 .map(|a| AgentRun {
-                    every: a.every.max(1),
                     path: 0.0,
                     last_z: None,
                     max_tau: [0.0; MAX_N],
@@ -226,8 +227,8 @@ impl RunStats {
     /// the ends that sampled at `k` to `E_ch` (r-PBC), the edge potential to `H_d` (IDA-PBC),
     /// and updates the error thresholds. Returns `(E_ch(k), error)` (J, m).
     pub fn edge(&mut self, e: usize, k: u64, t_s: f64, a: &EndSample, b: &EndSample) -> (f64, f64) {
-        let (method, agents) = (self.method, &self.agents);
-        let (potential, ledger_j, err) = self.edges[e].step(method, agents, k, t_s, a, b);
+        let (method, every) = (self.method, &self.every);
+        let (potential, ledger_j, err) = self.edges[e].step(method, every, k, t_s, a, b);
         if let Some(v) = potential {
             self.hd += v;
         }
@@ -235,41 +236,64 @@ impl RunStats {
     }
 
     /// [`RunStats::edge`] for every edge in edge order, each with its ends from `ends(e, a, b)`
-    /// (`a`, `b`: its agents), the edges' own terms on the current rayon pool when `parallel`:
-    /// the same operations on every edge, and the edge potentials (kept in `potentials`, one
-    /// per edge) added to `H_d` in edge order after, so the result is the same to the bit on
-    /// any number of threads. At many edges the serial bookkeeping was the part of a step two
-    /// threads did not share. `ends` may leave `energy_in_j` zero for IDA-PBC, which does not
-    /// read it.
-    pub fn edges_all(
+    /// (`a`, `b`: its agents), then [`RunStats::agent`] (not held) for every agent in index
+    /// order, each from `step(i)`. The edges' and the agents' own terms (each on its own state)
+    /// run on the current rayon pool when `parallel`, the edges beside the agents in one
+    /// fork and join; their parts of `H_d` (the edge potentials, kept in `potentials`, one per
+    /// edge; each agent's leader potential and storage) are then added in edge and agent order,
+    /// as the calls one by one add them. So the result is the same to the bit on any number of
+    /// threads. At many edges the serial bookkeeping was the part of a step two threads did not
+    /// share. `ends` may leave `energy_in_j` zero for IDA-PBC, which does not read it.
+    pub fn step_all<'s>(
         &mut self,
         k: u64,
         t_s: f64,
         potentials: &mut [f64],
         parallel: bool,
         ends: impl Fn(usize, usize, usize) -> [EndSample; 2] + Sync,
+        step: impl Fn(usize) -> AgentStep<'s> + Sync,
     ) {
-        let (method, agents) = (self.method, &self.agents);
-        let one = |e: usize, edge: &mut EdgeRun, v: &mut f64| {
+        let (method, every) = (self.method, &self.every);
+        let (edges, agents) = (&mut self.edges, &mut self.agents);
+        let one_edge = |e: usize, edge: &mut EdgeRun, v: &mut f64| {
             let [a, b] = ends(e, edge.a, edge.b);
-            *v = edge.step(method, agents, k, t_s, &a, &b).0.unwrap_or(0.0);
+            *v = edge.step(method, every, k, t_s, &a, &b).0.unwrap_or(0.0);
         };
         if parallel {
-            self.edges
-                .par_iter_mut()
-                .zip(potentials.par_iter_mut())
-                .enumerate()
-                .with_min_len(ITEMS_PER_TASK)
-                .for_each(|(e, (edge, v))| one(e, edge, v));
+            rayon::join(
+                || {
+                    edges
+                        .par_iter_mut()
+                        .zip(potentials.par_iter_mut())
+                        .enumerate()
+                        .with_min_len(ITEMS_PER_TASK)
+                        .for_each(|(e, (edge, v))| one_edge(e, edge, v))
+                },
+                || {
+                    agents
+                        .par_iter_mut()
+                        .enumerate()
+                        .with_min_len(ITEMS_PER_TASK)
+                        .for_each(|(i, st)| st.step(&step(i)))
+                },
+            );
         } else {
-            for (e, (edge, v)) in self.edges.iter_mut().zip(potentials.iter_mut()).enumerate() {
-                one(e, edge, v);
+            for (e, (edge, v)) in edges.iter_mut().zip(potentials.iter_mut()).enumerate() {
+                one_edge(e, edge, v);
+            }
+            for (i, st) in agents.iter_mut().enumerate() {
+                st.step(&step(i));
             }
         }
         if method == Method::IdaPbc {
             for v in potentials.iter() {
                 self.hd += v;
             }
+        }
+        for i in 0..self.agents.len() {
+            let s = step(i);
+            self.hd += s.leader_potential_j;
+            self.hd += s.storage_j;
         }
     }
 
@@ -295,7 +319,7 @@ impl RunStats {
         a: Option<&EndSample>,
         b: Option<&EndSample>,
     ) {
-        self.edges[e].add_channel_energy(self.method, &self.agents, k, a, b);
+        self.edges[e].add_channel_energy(self.method, &self.every, k, a, b);
     }
 
     /// Agent `i` after its command at this step. A `held` sample (a slower agent between its
@@ -307,28 +331,6 @@ impl RunStats {
             return;
         }
         self.agents[i].step(s);
-    }
-
-    /// [`RunStats::agent`] (not held) for every agent in index order, each from `step(i)`, the
-    /// agents' own terms on the current rayon pool when `parallel` and their parts of `H_d`
-    /// added in index order after: the same result to the bit, as [`RunStats::edges_all`].
-    pub fn agents_all<'s>(&mut self, parallel: bool, step: impl Fn(usize) -> AgentStep<'s> + Sync) {
-        if parallel {
-            self.agents
-                .par_iter_mut()
-                .enumerate()
-                .with_min_len(ITEMS_PER_TASK)
-                .for_each(|(i, st)| st.step(&step(i)));
-        } else {
-            for (i, st) in self.agents.iter_mut().enumerate() {
-                st.step(&step(i));
-            }
-        }
-        for i in 0..self.agents.len() {
-            let s = step(i);
-            self.hd += s.leader_potential_j;
-            self.hd += s.storage_j;
-        }
     }
 
     /// End the step; `complete` when every agent's part of `H_d` was added.
