@@ -175,24 +175,31 @@ impl Pass<'_> {
         let (k, t) = (self.k, self.t_s);
         *fault = None;
         ends.out.fill(None);
+        // What the peers sent at step k - 1 enters the links at its send time, after the links
+        // delivered at k - 1 (as an agent process sends after it received).
+        let t_before = k.saturating_sub(1) as f64 * self.ts;
+        let sent_before = |peer: usize| (k > 0).then(|| self.sent_before[peer].as_ref()).flatten();
         if k > 0 {
-            // What the peers sent at step k - 1 enters the links at its send time, after the
-            // links delivered at k - 1 (as an agent process sends after it received).
-            let t_before = (k - 1) as f64 * self.ts;
-            for (link, &peer) in ends.inbound.iter_mut().zip(ends.peer) {
-                if let Some(p) = &self.sent_before[peer] {
-                    link.send(p, t_before);
-                }
-            }
             node.agent.advance(self.ts);
         }
         if let Err(f) = node.measure(k) {
             *fault = Some(Fault::Measure(f));
+            for (link, &peer) in ends.inbound.iter_mut().zip(ends.peer) {
+                if let Some(p) = sent_before(peer) {
+                    link.send(p, t_before);
+                }
+            }
             return true;
         }
         *z = node.agent.z();
-        for (link, end) in ends.inbound.iter_mut().zip(node.ends.iter_mut()) {
-            link.deliver_due(t, |p| end.receive(p));
+        // Each inbound link takes the peer's packet and delivers what is due in one call (the
+        // plant's advance and the measurement touch no link or end, so sending after them is
+        // the same as before them; a failed measurement sends only, above).
+        for ((link, &peer), end) in ends.inbound.iter_mut().zip(ends.peer).zip(&mut node.ends) {
+            match sent_before(peer) {
+                Some(p) => link.send_then_deliver_due(p, t_before, t, |p| end.receive(p)),
+                None => link.deliver_due(t, |p| end.receive(p)),
+            };
         }
         let mut j = 0;
         let (ticks, out) = (ends.ticks, ends.out);
@@ -210,9 +217,10 @@ impl Pass<'_> {
     }
 }
 
-/// Nodes ahead of the one stepping whose blocks (agent, ends, inbound links) a pass asks the CPU
-/// to load ([`prefetch`]): far enough for a miss to memory (about 0.1-0.2 us) to finish while
-/// one node steps (about 0.5 us), near enough that the lines are still in cache when used.
+/// Nodes ahead of the one stepping whose blocks (agent, ends, inbound links, the packets their
+/// peers sent) a pass asks the CPU to load ([`prefetch`]): far enough for a miss to memory
+/// (about 0.1-0.2 us) to finish while one node steps (about 0.5 us), near enough that the
+/// lines are still in cache when used.
 const PREFETCH_AHEAD: usize = 2;
 
 /// Most of an agent a pass prefetches (B): a simulated agent (law, model, plant, signals) is a
@@ -252,9 +260,16 @@ impl Block<'_> {
                 let ahead = i + PREFETCH_AHEAD;
                 let next = &self.nodes[ahead];
                 prefetch(&*next.agent, PREFETCH_AGENT_BYTES);
-                prefetch(&next.ends[..], usize::MAX);
-                for link in &self.inbound[self.first[ahead] - x0..self.first[ahead + 1] - x0] {
+                for end in &next.ends {
+                    prefetch(end, next.end_bytes());
+                }
+                let ends = self.first[ahead] - x0..self.first[ahead + 1] - x0;
+                for (link, &peer) in self.inbound[ends.clone()].iter().zip(&self.peer[ends]) {
                     link.prefetch();
+                    // The packet the peer sent at the previous step: anywhere in the array on a
+                    // random graph, whose neighbours' indices are far apart (a third of its
+                    // pass waited on this load).
+                    prefetch(&pass.sent_before[peer], usize::MAX);
                 }
             }
             let (node, z) = (&mut self.nodes[i], &mut self.z[i]);
@@ -474,6 +489,40 @@ impl Stepping<'_> {
         }
     }
 
+    /// The bookkeeping of step `k` for every edge and every agent without observers
+    /// ([`RunStats::step_all`]): on the pool when the run has one (its loop is on it), the same
+    /// result as the loops of [`Stepping::run`] with observers. An edge's ends are read only
+    /// for what the books need: the agents' `z` and, for r-PBC, the energy the ends put in (at
+    /// many edges each end's tick was a cache miss).
+    fn books(&mut self, k: u64, t: f64, potentials: &mut [f64]) {
+        let parallel = self.pool.is_some();
+        let (ends, z, ticks) = (&*self.ends, &*self.z, &*self.agent_ticks);
+        let rpbc = self.scenario.method == coop_scenario::Method::RPbc;
+        let edge_ends = |e: usize, a: usize, b: usize| {
+            let end = |agent: usize, slot: usize| EndSample {
+                z: z[agent],
+                energy_in_j: if rpbc {
+                    ends.ticks[ends.edge[e][slot]].energy_in_j
+                } else {
+                    0.0
+                },
+            };
+            [end(a, 0), end(b, 1)]
+        };
+        let agent_step = |i: usize| {
+            let a = &ticks[i];
+            AgentStep {
+                z: z[i],
+                tau: &a.tau[..a.m],
+                singular: a.singular,
+                storage_j: a.storage_j,
+                leader_potential_j: a.leader_potential_j,
+            }
+        };
+        self.stats
+            .step_all(k, t, potentials, parallel, edge_ends, agent_step);
+    }
+
     /// Steps `0 ..= steps`; returns the agent that stopped the run, at which step, and its fault.
     fn run(
         &mut self,
@@ -489,6 +538,12 @@ impl Stepping<'_> {
         // Whether the last pass's packets still go into the links (not after a failed
         // measurement: nothing was sent at that step).
         let mut send_last = true;
+        // The books in one go (on the pool if any): only without observers (they take the
+        // samples in order on this thread, and then the loop is not on the pool) and for a
+        // step without a fault (a command fault stops the books at that agent).
+        let fast_books = observers.is_empty() && !self.want_links;
+        let edges = self.scenario.edges.len();
+        let mut potentials = vec![0.0; if fast_books { edges } else { 0 }];
         'steps: for k in 0..=self.steps {
             let t = k as f64 * self.ts;
             std::mem::swap(&mut sent, &mut sent_before);
@@ -513,6 +568,14 @@ impl Stepping<'_> {
                 break 'steps;
             }
             self.stats.begin_step();
+            if fast_books && !failed {
+                self.books(k, t, &mut potentials);
+                self.stats.end_step(true);
+                if k == self.steps {
+                    break;
+                }
+                continue;
+            }
             for (e, spec) in self.scenario.edges.iter().enumerate() {
                 let [xa, xb] = self.ends.edge[e];
                 let (ta, tb) = (&self.ends.ticks[xa], &self.ends.ticks[xb]);
@@ -599,16 +662,17 @@ impl Stepping<'_> {
 
 /// Runs `scenario` to the end, feeding every sample to `observers`.
 ///
-/// Each control step is one pass over the nodes, every node on its own: the packets its peers
-/// sent at the previous step enter its inbound links, its plant moves on by one period, it
-/// measures, its inbound links deliver what is due, its ends step (the packets they send are
-/// kept for the next pass) and it commands its input. A node reads nothing another node writes
+/// Each control step is one pass over the nodes, every node on its own: its plant moves on by
+/// one period, it measures, the packets its peers sent at the previous step enter its inbound
+/// links and the links deliver what is due, its ends step (the packets they send are kept for
+/// the next pass) and it commands its input. A node reads nothing another node writes
 /// in the same pass (the peers' packets are those of the previous pass), so the pass runs on
 /// several threads ([`SimOptions::threads`]) with the same floating-point operations as on one:
 /// the result is bit-identical for every thread count. Per link the operations come in the
 /// same order as in the agent processes of `coop run` (deliver at `t_k`, then send at `t_k`).
 /// The bookkeeping and the observers then take the step's edges and agents in index order, on
-/// the calling thread.
+/// the calling thread; without observers, the bookkeeping's per-edge and per-agent terms are
+/// on the pool too, with their sums in index order.
 pub fn run(
     scenario: &Scenario,
     options: &SimOptions,

@@ -8,14 +8,17 @@
 //! what makes a lock-step run equal the simulator to the bit.
 //!
 //! Per control step `k`: [`RunStats::begin_step`], [`RunStats::edge`] for every edge in edge
-//! order, [`RunStats::agent`] for every agent in index order, [`RunStats::end_step`].
+//! order, [`RunStats::agent`] for every agent in index order, [`RunStats::end_step`]. The
+//! simulator may take the edges and the agents at once, on a thread pool or not
+//! ([`RunStats::step_all`]), with the same result.
 
-use crate::agent::V2;
+use crate::agent::{MAX_N, V2};
 use crate::node;
 use crate::summary::{AgentSummary, EdgeSummary, EnergySummary, LinkSummary, LoopSummary, Summary};
 use coop_agents::potentials::EdgePotential;
 use coop_network::{ChannelLedger, Coupling, EndCounters};
 use coop_scenario::{Method, PotentialSpec, Scenario};
+use rayon::prelude::*;
 
 /// The error thresholds of the summary (m): "below 1 cm" and "below 1 mm".
 const CM: f64 = 0.01;
@@ -33,13 +36,90 @@ struct EdgeRun {
     error: f64,
 }
 
+impl EdgeRun {
+    /// This edge's part of [`RunStats::edge`]: its channel energy, error and thresholds; returns
+    /// its potential (IDA-PBC: the caller adds it to `H_d`), `E_ch(k)` and the error. Inlined:
+    /// a tuple returned through memory and read back at once stalls the load.
+    #[inline]
+    fn step(
+        &mut self,
+        method: Method,
+        every: &[u64],
+        k: u64,
+        t_s: f64,
+        a: &EndSample,
+        b: &EndSample,
+    ) -> (Option<f64>, f64, f64) {
+        self.add_channel_energy(method, every, k, Some(a), Some(b));
+        // Consensus error on the true coordinates, eq. 5; for IDA-PBC also the edge potential.
+        let err_vec = a.z - b.z + self.z_star;
+        let potential =
+            (method == Method::IdaPbc).then(|| EdgePotential::value(&self.coupling, &err_vec));
+        let err = err_vec.norm();
+        self.error = err;
+        if err >= CM {
+            self.last_above_cm = Some(t_s);
+        }
+        if err >= MM {
+            self.last_above_mm = Some(t_s);
+        }
+        (potential, self.ledger.energy_j(), err)
+    }
+
+    /// r-PBC: adds to `E_ch` the energy of the ends given that sampled at `k`.
+    fn add_channel_energy(
+        &mut self,
+        method: Method,
+        every: &[u64],
+        k: u64,
+        a: Option<&EndSample>,
+        b: Option<&EndSample>,
+    ) {
+        if method != Method::RPbc {
+            return;
+        }
+        let acts = |agent: usize| k.is_multiple_of(every[agent]);
+        let mut energy_j = 0.0;
+        if let Some(a) = a.filter(|_| acts(self.a)) {
+            energy_j += a.energy_in_j;
+        }
+        if let Some(b) = b.filter(|_| acts(self.b)) {
+            energy_j += b.energy_in_j;
+        }
+        self.ledger.add(energy_j);
+    }
+}
+
 struct AgentRun {
-    every: u64,
     path: f64,
     last_z: Option<V2>,
-    max_tau: Vec<f64>,
+    /// The largest `|tau_j|`, `j < inputs`: inline, since a vector of its own was a cache miss
+    /// per agent and step at many agents.
+    max_tau: [f64; MAX_N],
+    inputs: usize,
     singular: u64,
 }
+
+impl AgentRun {
+    /// This agent's part of [`RunStats::agent`] (all but `H_d`).
+    #[inline]
+    fn step(&mut self, s: &AgentStep<'_>) {
+        if let Some(last) = self.last_z {
+            self.path += (s.z - last).norm();
+        }
+        self.last_z = Some(s.z);
+        for (m, tau) in self.max_tau[..self.inputs].iter_mut().enumerate() {
+            if let Some(t) = s.tau.get(m) {
+                *tau = tau.max(t.abs());
+            }
+        }
+        self.singular += u64::from(s.singular);
+    }
+}
+
+/// Edges or agents per parallel task of the bookkeeping: tens of nanoseconds each, so a task
+/// of this many is worth handing to a thread.
+const ITEMS_PER_TASK: usize = 256;
 
 /// One edge end at one step, as [`RunStats::edge`] needs it.
 #[derive(Clone, Copy, Debug, Default)]
@@ -77,6 +157,8 @@ pub struct RunStats {
     period_s: f64,
     substeps: u32,
     agent_names: Vec<String>,
+    /// Each agent's control periods per step (1: every step).
+    every: Vec<u64>,
     edges: Vec<EdgeRun>,
     agents: Vec<AgentRun>,
     hd: f64,
@@ -116,15 +198,17 @@ impl RunStats {
             period_s: scenario.period_s,
             substeps: scenario.substeps,
             agent_names: scenario.agents.iter().map(|a| a.name.clone()).collect(),
+            every: scenario.agents.iter().map(|a| a.every.max(1)).collect(),
             edges,
             agents: scenario
                 .agents
                 .iter()
                 .map(|a| AgentRun {
-                    every: a.every.max(1),
                     path: 0.0,
                     last_z: None,
-                    max_tau: vec![0.0; a.model.dims().1],
+                    max_tau: [0.0; MAX_N],
+                    // Every model has at most MAX_N inputs (the agents' signals hold that many).
+                    inputs: a.model.dims().1.min(MAX_N),
                     singular: 0,
                 })
                 .collect(),
@@ -143,22 +227,74 @@ impl RunStats {
     /// the ends that sampled at `k` to `E_ch` (r-PBC), the edge potential to `H_d` (IDA-PBC),
     /// and updates the error thresholds. Returns `(E_ch(k), error)` (J, m).
     pub fn edge(&mut self, e: usize, k: u64, t_s: f64, a: &EndSample, b: &EndSample) -> (f64, f64) {
-        self.add_channel_energy(e, k, Some(a), Some(b));
-        let edge = &mut self.edges[e];
-        // Consensus error on the true coordinates, eq. 5; for IDA-PBC also the edge potential.
-        let err_vec = a.z - b.z + edge.z_star;
-        if self.method == Method::IdaPbc {
-            self.hd += EdgePotential::value(&edge.coupling, &err_vec);
+        let (method, every) = (self.method, &self.every);
+        let (potential, ledger_j, err) = self.edges[e].step(method, every, k, t_s, a, b);
+        if let Some(v) = potential {
+            self.hd += v;
         }
-        let err = err_vec.norm();
-        edge.error = err;
-        if err >= CM {
-            edge.last_above_cm = Some(t_s);
+        (ledger_j, err)
+    }
+
+    /// [`RunStats::edge`] for every edge in edge order, each with its ends from `ends(e, a, b)`
+    /// (`a`, `b`: its agents), then [`RunStats::agent`] (not held) for every agent in index
+    /// order, each from `step(i)`. The edges' and the agents' own terms (each on its own state)
+    /// run on the current rayon pool when `parallel`, the edges beside the agents in one
+    /// fork and join; their parts of `H_d` (the edge potentials, kept in `potentials`, one per
+    /// edge; each agent's leader potential and storage) are then added in edge and agent order,
+    /// as the calls one by one add them. So the result is the same to the bit on any number of
+    /// threads. At many edges the serial bookkeeping was the part of a step two threads did not
+    /// share. `ends` may leave `energy_in_j` zero for IDA-PBC, which does not read it.
+    pub fn step_all<'s>(
+        &mut self,
+        k: u64,
+        t_s: f64,
+        potentials: &mut [f64],
+        parallel: bool,
+        ends: impl Fn(usize, usize, usize) -> [EndSample; 2] + Sync,
+        step: impl Fn(usize) -> AgentStep<'s> + Sync,
+    ) {
+        let (method, every) = (self.method, &self.every);
+        let (edges, agents) = (&mut self.edges, &mut self.agents);
+        let one_edge = |e: usize, edge: &mut EdgeRun, v: &mut f64| {
+            let [a, b] = ends(e, edge.a, edge.b);
+            *v = edge.step(method, every, k, t_s, &a, &b).0.unwrap_or(0.0);
+        };
+        if parallel {
+            rayon::join(
+                || {
+                    edges
+                        .par_iter_mut()
+                        .zip(potentials.par_iter_mut())
+                        .enumerate()
+                        .with_min_len(ITEMS_PER_TASK)
+                        .for_each(|(e, (edge, v))| one_edge(e, edge, v))
+                },
+                || {
+                    agents
+                        .par_iter_mut()
+                        .enumerate()
+                        .with_min_len(ITEMS_PER_TASK)
+                        .for_each(|(i, st)| st.step(&step(i)))
+                },
+            );
+        } else {
+            for (e, (edge, v)) in edges.iter_mut().zip(potentials.iter_mut()).enumerate() {
+                one_edge(e, edge, v);
+            }
+            for (i, st) in agents.iter_mut().enumerate() {
+                st.step(&step(i));
+            }
         }
-        if err >= MM {
-            edge.last_above_mm = Some(t_s);
+        if method == Method::IdaPbc {
+            for v in potentials.iter() {
+                self.hd += v;
+            }
         }
-        (edge.ledger.energy_j(), err)
+        for i in 0..self.agents.len() {
+            let s = step(i);
+            self.hd += s.leader_potential_j;
+            self.hd += s.storage_j;
+        }
     }
 
     /// Edge `e` at control step `k` with a sample from only one of its ends (real time: the
@@ -183,19 +319,7 @@ impl RunStats {
         a: Option<&EndSample>,
         b: Option<&EndSample>,
     ) {
-        if self.method != Method::RPbc {
-            return;
-        }
-        let acts = |agent: usize| k.is_multiple_of(self.agents[agent].every);
-        let edge = &self.edges[e];
-        let mut energy_j = 0.0;
-        if let Some(a) = a.filter(|_| acts(edge.a)) {
-            energy_j += a.energy_in_j;
-        }
-        if let Some(b) = b.filter(|_| acts(edge.b)) {
-            energy_j += b.energy_in_j;
-        }
-        self.edges[e].ledger.add(energy_j);
+        self.edges[e].add_channel_energy(self.method, &self.every, k, a, b);
     }
 
     /// Agent `i` after its command at this step. A `held` sample (a slower agent between its
@@ -206,17 +330,7 @@ impl RunStats {
         if held {
             return;
         }
-        let st = &mut self.agents[i];
-        if let Some(last) = st.last_z {
-            st.path += (s.z - last).norm();
-        }
-        st.last_z = Some(s.z);
-        for (m, tau) in st.max_tau.iter_mut().enumerate() {
-            if let Some(t) = s.tau.get(m) {
-                *tau = tau.max(t.abs());
-            }
-        }
-        st.singular += u64::from(s.singular);
+        self.agents[i].step(s);
     }
 
     /// End the step; `complete` when every agent's part of `H_d` was added.
@@ -272,7 +386,7 @@ impl RunStats {
                         z_final: a.z,
                         q_final: a.q.to_vec(),
                         path_length_m: st.path,
-                        max_abs_tau: st.max_tau.clone(),
+                        max_abs_tau: st.max_tau[..st.inputs].to_vec(),
                         singular_steps: st.singular,
                     }
                 })
