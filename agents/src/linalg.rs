@@ -67,15 +67,6 @@ impl<const N: usize> Ldlt<N> {
         }
         x
     }
-
-    /// `A^-1 B`, column by column.
-    pub fn solve_matrix<const C: usize>(&self, b: &Matrix<N, C>) -> Matrix<N, C> {
-        let mut x = Matrix::<N, C>::zeros();
-        for c in 0..C {
-            x.set_column(c, &self.solve(&b.column(c).into_owned()));
-        }
-        x
-    }
 }
 
 /// A symmetric positive definite `A` ready to solve with: for `N <= 3` its adjugate and
@@ -185,7 +176,7 @@ mod tests {
         let want = a.try_inverse().unwrap() * b;
         assert!((x - want).amax() < 1e-15);
         let bm = Matrix::<3, 2>::new(1.0, 0.0, 0.0, 1.0, 2.0, -1.0);
-        assert!((a * f.solve_matrix(&bm) - bm).amax() < 1e-15);
+        assert!((a * SpdFactor::Ldlt(f).solve_matrix(&bm) - bm).amax() < 1e-15);
         // Indefinite, singular and non-finite matrices have no factor.
         let indefinite = Matrix::<2, 2>::new(1.0, 2.0, 2.0, 1.0);
         assert!(Ldlt::new(&indefinite).is_none());

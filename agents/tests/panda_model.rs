@@ -41,6 +41,16 @@ fn unit(k: usize) -> Vector<7> {
     Vector::<7>::from_fn(|i, _| if i == k { 1.0 } else { 0.0 })
 }
 
+/// `-1/2 q_dot^T dM/dq_k q_dot` for every k, each `dM/dq_k` by a central difference of `M`.
+fn kinetic_gradient_by_differences(model: &PandaModel, q: &Vector<7>, v: &Vector<7>) -> Vector<7> {
+    let h = 1e-6;
+    Vector::<7>::from_fn(|k, _| {
+        let dm = (model.mass_matrix(&(q + unit(k) * h)) - model.mass_matrix(&(q - unit(k) * h)))
+            / (2.0 * h);
+        -0.5 * v.dot(&(dm * v))
+    })
+}
+
 /// Step for a central difference along `dir` with `h |dir|` = 1e-6 (docs/algorithms.md 5.5).
 fn step(dir: &Vector<7>) -> f64 {
     1e-6 / dir.norm()
@@ -169,14 +179,12 @@ fn kinetic_gradient_matches_finite_differences_of_the_mass_matrix() {
     let model = urdf_model();
     let mut worst = 0.0_f64;
     for (q, v) in states(6, 20) {
-        let kg = model.kinetic_gradient(&q, &v);
+        let (kg, fd) = (
+            model.kinetic_gradient(&q, &v),
+            kinetic_gradient_by_differences(&model, &q, &v),
+        );
         for k in 0..7 {
-            let h = 1e-6;
-            let dm = (model.mass_matrix(&(q + unit(k) * h))
-                - model.mass_matrix(&(q - unit(k) * h)))
-                / (2.0 * h);
-            let fd = -0.5 * v.dot(&(dm * v));
-            worst = worst.max((kg[k] - fd).abs());
+            worst = worst.max((kg[k] - fd[k]).abs());
         }
         // dH/dq = g + C q_dot - M_dot q_dot (docs/algorithms.md 5).
         let d = model.dynamics(&q, &v);
@@ -266,13 +274,9 @@ fn reflected_inertia_adds_to_the_diagonal_of_m_only() {
                 "H + 1/2 q_dot^T B q_dot: {gap:e}"
             );
             // And the kinetic gradient is still -1/2 q_dot^T dM/dq_k q_dot of the new M.
+            let fd = kinetic_gradient_by_differences(&drives, &q, &v);
             for k in 0..7 {
-                let h = 1e-6;
-                let dm = (drives.mass_matrix(&(q + unit(k) * h))
-                    - drives.mass_matrix(&(q - unit(k) * h)))
-                    / (2.0 * h);
-                let fd = -0.5 * v.dot(&(dm * v));
-                assert!((drives.kinetic_gradient(&q, &v)[k] - fd).abs() < 1e-8);
+                assert!((drives.kinetic_gradient(&q, &v)[k] - fd[k]).abs() < 1e-8);
             }
         }
     }
