@@ -80,6 +80,26 @@ impl<const L: usize, const N: usize> RightPseudoInverse<L, N> {
         -(self.pinv_dot(jac, jac_dot) * jac + self.pinv * jac_dot)
     }
 
+    /// `J_perp x = x - J^+ (J x)` without forming `J_perp` (eq. 39).
+    pub fn null_project(&self, jac: &Matrix<L, N>, x: &Vector<N>) -> Vector<N> {
+        x - self.pinv * (jac * x)
+    }
+
+    /// `J_perp' w = -((J^+)' (J w) + J^+ (J' w))` without forming `J_perp'`
+    /// ([`Self::null_projector_dot`]), where `(J^+)' y = J'^T G y - J^+ (J' (J^T G y) + J (J'^T
+    /// G y))` and `G` is [`Self::gram_inverse`] ([`Self::pinv_dot`]).
+    pub fn null_projector_dot_times(
+        &self,
+        jac: &Matrix<L, N>,
+        jac_dot: &Matrix<L, N>,
+        w: &Vector<N>,
+    ) -> Vector<N> {
+        let g = self.gram_inverse * (jac * w);
+        let pinv_dot_jw = jac_dot.transpose() * g
+            - self.pinv * (jac_dot * (jac.transpose() * g) + jac * (jac_dot.transpose() * g));
+        -(pinv_dot_jw + self.pinv * (jac_dot * w))
+    }
+
     /// `J^+ v`.
     pub fn apply(&self, v: &Vector<L>) -> Vector<N> {
         self.pinv * v
@@ -187,5 +207,15 @@ mod tests {
             - RightPseudoInverse::new(&jac(t - h), &guard).null_projector(&jac(t - h)))
             / (2.0 * h);
         assert!((p.null_projector_dot(&jac(t), &jd) - fd_perp).amax() < 1e-8);
+        // The products with a vector agree with the matrices' to rounding.
+        let w = Vector::<3>::new(0.7, -1.3, 2.1);
+        let by_matrix = p.null_projector_dot(&jac(t), &jd) * w;
+        let by_vector = p.null_projector_dot_times(&jac(t), &jd, &w);
+        assert!(
+            (by_matrix - by_vector).amax() < 1e-13,
+            "{by_matrix} {by_vector}"
+        );
+        let by_matrix = p.null_projector(&jac(t)) * w;
+        assert!((by_matrix - p.null_project(&jac(t), &w)).amax() < 1e-14);
     }
 }

@@ -106,8 +106,8 @@ pub struct RPbcPrepared<const N: usize, const L: usize> {
     jac: Matrix<L, N>,
     jac_dot: Matrix<L, N>,
     mass: Matrix<N, N>,
-    /// M^-1 M'.
-    m_inv_m_dot: Matrix<N, N>,
+    /// `M^-1 M' q'` (rad/s^2).
+    m_inv_m_dot_q_dot: Vector<N>,
     dh_dq: Vector<N>,
     pinv: RightPseudoInverse<L, N>,
 }
@@ -151,8 +151,9 @@ impl<Mz, Vp> RPbc<Mz, Vp> {
         // Every model term at once (one pass of the Panda's recursive dynamics).
         let t = model.terms(q, q_dot);
         let (jac, mass, z) = (t.jac, t.mass, t.z);
-        let m_inv_m_dot =
-            SpdFactor::new(&mass).map_or(Matrix::zeros(), |f| f.solve_matrix(&t.mass_dot));
+        // K_z (33) and K_v (42) enter the law only through K q': one solve for M^-1 M' q'.
+        let m_inv_m_dot_q_dot =
+            SpdFactor::new(&mass).map_or(Vector::zeros(), |f| f.solve(&(t.mass_dot * q_dot)));
         let z_dot = jac * q_dot;
         RPbcPrepared {
             q: *q,
@@ -163,7 +164,7 @@ impl<Mz, Vp> RPbc<Mz, Vp> {
             jac,
             jac_dot: t.jac_dot,
             mass,
-            m_inv_m_dot,
+            m_inv_m_dot_q_dot,
             dh_dq: t.dh_dq,
             pinv: RightPseudoInverse::new(&jac, &self.guard),
         }
@@ -180,15 +181,17 @@ impl<Mz, Vp> RPbc<Mz, Vp> {
         Mz: CooperativeInertia<L>,
         Vp: SubtaskPotential<N>,
     {
-        let eye_n = Matrix::<N, N>::identity();
-        let k_z = s.jac * (eye_n * (self.lambda + self.gamma) - s.m_inv_m_dot) + s.jac_dot; // (33)
+        // Products with vectors only: K_z q' (33) = (lambda + gamma) z' - J M^-1 M' q' + J' q'.
+        let m_inv_m_dot_q_dot = &s.m_inv_m_dot_q_dot;
+        let k_z_q_dot =
+            s.z_dot * (self.lambda + self.gamma) - s.jac * m_inv_m_dot_q_dot + s.jac_dot * s.q_dot;
         let (mz, mz_dot, mz_inv) = self.inertia.at(t_s);
         let inertia_rate = match self.form {
             Theorem6Form::Corrected => mz_inv * mz_dot * s.r * 0.5,
             Theorem6Form::AsPrinted => mz * mz_dot * s.r * 0.5,
         };
         let v = mz_inv * tau_c
-            - k_z * s.q_dot
+            - k_z_q_dot
             - inertia_rate
             - (mz_inv - Matrix::<L, L>::identity()) * s.z_dot * self.gamma;
         let mut tau = s.dh_dq + s.mass * s.pinv.apply(&v);
@@ -196,11 +199,13 @@ impl<Mz, Vp> RPbc<Mz, Vp> {
         if let Some(ns) = &self.null_space {
             let dvp = ns.subtask.gradient(&s.q);
             let w = s.q_dot + dvp; // (40)
-            let j_perp = s.pinv.null_projector(&s.jac);
-            let j_perp_dot = s.pinv.null_projector_dot(&s.jac, &s.jac_dot);
-            let k_v = ns.subtask.hessian(&s.q) + eye_n * ns.xi - s.m_inv_m_dot; // (42)
-            tau -= s.mass * j_perp * (dvp * ns.xi + k_v * s.q_dot + j_perp_dot * w); // (41)
-            e_s = j_perp * w;
+                                   // K_v q' (42) = d2Vp/dq2 q' + xi q' - M^-1 M' q'.
+            let k_v_q_dot =
+                ns.subtask.hessian(&s.q) * s.q_dot + s.q_dot * ns.xi - m_inv_m_dot_q_dot;
+            let u =
+                dvp * ns.xi + k_v_q_dot + s.pinv.null_projector_dot_times(&s.jac, &s.jac_dot, &w);
+            tau -= s.mass * s.pinv.null_project(&s.jac, &u); // (41)
+            e_s = s.pinv.null_project(&s.jac, &w);
         }
         RPbcStep {
             tau,
