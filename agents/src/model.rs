@@ -109,6 +109,19 @@ pub trait MechanicalModel<const N: usize, const M: usize, const L: usize> {
         (q_dot, self.hamiltonian_gradient(q, &q_dot))
     }
 
+    /// [`Self::velocity_and_gradient`] for states near the configuration `q0`, as an evaluator:
+    /// the integrator takes one per step at the step's start, and its stages stay within a
+    /// step's motion of it. A model may reuse what it computes at `q0` (the planar arm rotates
+    /// its links' sines and cosines from there); the result equals
+    /// [`Self::velocity_and_gradient`]'s to rounding. The default evaluates from scratch.
+    fn velocity_and_gradient_near(
+        &self,
+        q0: &Vector<N>,
+    ) -> impl Fn(&Vector<N>, &Vector<N>) -> (Vector<N>, Vector<N>) + '_ {
+        let _ = q0;
+        |q, p| self.velocity_and_gradient(q, p)
+    }
+
     /// Total energy `H = 1/2 q_dot^T M q_dot + V(q)` (J), eq. 1c.
     fn energy(&self, q: &Vector<N>, q_dot: &Vector<N>) -> f64 {
         0.5 * q_dot.dot(&(self.mass_matrix(q) * q_dot)) + self.potential(q)

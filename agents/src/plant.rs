@@ -86,6 +86,9 @@ pub fn rk4_from<const N: usize, const M: usize, const L: usize>(
     substeps: u32,
 ) -> PlantState<N> {
     let h = dt / f64::from(substeps.max(1));
+    // Every stage of the step is within the step's motion of its start.
+    let near = model.velocity_and_gradient_near(&x.q);
+    let derivative = |x: &PlantState<N>| derivative_from(model, x, near(&x.q, &x.p), tau);
     let mut x = *x;
     let mut first = Some(at_x);
     for _ in 0..substeps.max(1) {
@@ -95,11 +98,11 @@ pub fn rk4_from<const N: usize, const M: usize, const L: usize>(
         };
         let k1 = match first.take() {
             Some(at_x) => derivative_from(model, &x, at_x, tau),
-            None => derivative(model, &x, tau),
+            None => derivative(&x),
         };
-        let k2 = derivative(model, &add(&x, &k1, 0.5 * h), tau);
-        let k3 = derivative(model, &add(&x, &k2, 0.5 * h), tau);
-        let k4 = derivative(model, &add(&x, &k3, h), tau);
+        let k2 = derivative(&add(&x, &k1, 0.5 * h));
+        let k3 = derivative(&add(&x, &k2, 0.5 * h));
+        let k4 = derivative(&add(&x, &k3, h));
         x.q += (k1.q + (k2.q + k3.q) * 2.0 + k4.q) * (h / 6.0);
         x.p += (k1.p + (k2.p + k3.p) * 2.0 + k4.p) * (h / 6.0);
     }

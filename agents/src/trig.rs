@@ -70,6 +70,27 @@ pub fn sin_cos_n<const N: usize>(x: &[f64; N]) -> ([f64; N], [f64; N]) {
     (sin, cos)
 }
 
+/// Largest `|delta|` that [`sin_cos_offset`] takes (rad): its polynomials' truncation errors are
+/// then below `1e-20` of `sin delta` and `2e-19` absolute for `1 - cos delta`.
+pub const OFFSET_LIMIT: f64 = 0.0625;
+
+/// `(sin(a + delta), cos(a + delta))` from `(sin a, cos a)` for `|delta| <= OFFSET_LIMIT`, by the
+/// angle-addition identities: `sin delta` and `1 - cos delta` are Taylor polynomials of degree 9
+/// and 8, a third of [`sin_cos`]'s work, and the two small corrections are added to `sin a` and
+/// `cos a` last so that their rounding stays at the result's last place. For the stages of an
+/// integration step, whose angles move little from the step's start.
+#[inline]
+pub fn sin_cos_offset(sin_a: f64, cos_a: f64, delta: f64) -> (f64, f64) {
+    let z = delta * delta;
+    let sin_d = delta + delta * z * ((S3 + z * S5) + z * z * (S7 + z * S9));
+    // 1 - cos delta = z/2 - z^2 (C4 + z C6 + z^2 C8).
+    let one_minus_cos_d = 0.5 * z - z * z * ((C4 + z * C6) + z * z * C8);
+    (
+        sin_a + (cos_a * sin_d - sin_a * one_minus_cos_d),
+        cos_a - (sin_a * sin_d + cos_a * one_minus_cos_d),
+    )
+}
+
 /// `(sin x, cos x)` for `|x| < REDUCED_LIMIT`, without a branch.
 #[inline]
 fn reduced(x: f64) -> (f64, f64) {
@@ -125,6 +146,39 @@ mod tests {
             "sin_cos({x:e}) = ({s:e}, {c:e}), library ({ls:e}, {lc:e}): {e} ulp"
         );
         *worst = worst.max(e);
+    }
+
+    #[test]
+    fn an_offset_angle_agrees_with_the_library_to_rounding() {
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut unit = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut worst = 0.0f64;
+        for _ in 0..20_000 {
+            // Angles and offsets in steps of 2^-40, so that a + delta is exact.
+            let on_grid = |x: f64| (x * 2f64.powi(40)).round() / 2f64.powi(40);
+            let a = on_grid((unit() - 0.5) * 20.0);
+            let delta = on_grid((unit() * 2.0 - 1.0) * OFFSET_LIMIT);
+            let (s, c) = sin_cos_offset(a.sin(), a.cos(), delta);
+            let (ls, lc) = (a + delta).sin_cos();
+            // Absolute, in units of 2^-53: the inputs sin a, cos a carry half an ulp each.
+            let e = (s - ls).abs().max((c - lc).abs()) / f64::EPSILON;
+            assert!(
+                e <= 2.0,
+                "a = {a:e}, delta = {delta:e}: ({s:e}, {c:e}) vs ({ls:e}, {lc:e}), {e}"
+            );
+            worst = worst.max(e);
+        }
+        // Zero offset returns the inputs themselves.
+        assert_eq!(
+            sin_cos_offset(0.3f64.sin(), 0.3f64.cos(), 0.0),
+            (0.3f64.sin(), 0.3f64.cos())
+        );
+        assert!(worst > 0.0);
     }
 
     #[test]

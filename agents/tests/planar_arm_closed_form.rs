@@ -162,3 +162,38 @@ fn closed_form_energy_is_half_q_dot_m_q_dot_plus_v() {
     let mass: f64 = arm.links.iter().map(|l| l.mass).sum();
     close_scalar("V(0)", arm.potential(&zero), G * mass * arm.base[1]);
 }
+
+/// The plant's evaluator near a configuration equals `velocity_and_gradient` to rounding, at
+/// offsets of a step's motion (the rotated sines and cosines) and beyond the offset limit (its
+/// own evaluation), for N = 1..5.
+fn near_evaluator_matches<const N: usize>(seed: u64) {
+    let arm = random_arm::<N>(seed);
+    let mut r = rng(seed + 500);
+    for i in 0..300 {
+        let q0 = random_vector::<N>(&mut r, 20.0);
+        let p = random_vector::<N>(&mut r, 3.0);
+        // Three scales: a 1 kHz step's motion, near the limit, and far beyond it.
+        let scale = [1e-3, 0.02, 1.0][i % 3];
+        let q = q0 + random_vector::<N>(&mut r, scale);
+        let near = arm.velocity_and_gradient_near(&q0);
+        let (got, want) = (near(&q, &p), arm.velocity_and_gradient(&q, &p));
+        for (what, g, w) in [("q_dot", got.0, want.0), ("dH/dq", got.1, want.1)] {
+            let tol = 1e-13 * (1.0 + w.amax());
+            assert!(
+                (g - w).amax() <= tol,
+                "N = {N}, {what} near q0 = {q0} at q = {q}: {g} vs {w}"
+            );
+        }
+        // At q0 itself the rotation is the identity: bit for bit.
+        assert_eq!(near(&q0, &p), arm.velocity_and_gradient(&q0, &p));
+    }
+}
+
+#[test]
+fn the_plants_near_evaluator_matches_a_fresh_evaluation_for_one_to_five_links() {
+    near_evaluator_matches::<1>(41);
+    near_evaluator_matches::<2>(42);
+    near_evaluator_matches::<3>(43);
+    near_evaluator_matches::<4>(44);
+    near_evaluator_matches::<5>(45);
+}

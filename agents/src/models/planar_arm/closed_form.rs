@@ -95,6 +95,35 @@ impl<const N: usize> Chain<N> {
             gamma[k] = sum;
         }
         let (sin, cos) = trig::sin_cos_n(&gamma);
+        Self::from_sin_cos(sin, cos)
+    }
+
+    /// The chain at `q` from `base`, the chain at a nearby `q0`: each link's sine and cosine
+    /// rotated by `gamma_k(q) - gamma_k(q0)` ([`trig::sin_cos_offset`]), a third of their own
+    /// evaluation; [`Self::new`] where an offset exceeds [`trig::OFFSET_LIMIT`] or is not finite.
+    /// Equal to [`Self::new`]'s to rounding.
+    #[inline]
+    pub(super) fn near(base: &Self, q0: &Vector<N>, q: &Vector<N>) -> Self {
+        let mut delta = [0.0; N];
+        let mut sum = 0.0;
+        for k in 0..N {
+            sum += q[k] - q0[k];
+            delta[k] = sum;
+        }
+        // NaN fails the test too.
+        if !delta.iter().all(|d| d.abs() <= trig::OFFSET_LIMIT) {
+            return Self::new(q);
+        }
+        let (mut sin, mut cos) = ([0.0; N], [0.0; N]);
+        for k in 0..N {
+            (sin[k], cos[k]) = trig::sin_cos_offset(base.sin[k], base.cos[k], delta[k]);
+        }
+        Self::from_sin_cos(sin, cos)
+    }
+
+    /// The pairwise differences by the angle-difference identities.
+    #[inline]
+    fn from_sin_cos(sin: [f64; N], cos: [f64; N]) -> Self {
         let (mut cos_diff, mut sin_diff) = ([[1.0; N]; N], [[0.0; N]; N]);
         for j in 0..N {
             for l in (j + 1)..N {

@@ -48,6 +48,29 @@ impl<const N: usize> PlanarArm<N> {
             gravity,
         }
     }
+
+    /// [`MechanicalModel::velocity_and_gradient`] from the link constants and the chain's sines
+    /// and cosines at `q`.
+    #[inline]
+    fn velocity_and_gradient_at(
+        &self,
+        sums: &LinkSums<N>,
+        chain: &Chain<N>,
+        p: &Vector<N>,
+    ) -> (Vector<N>, Vector<N>) {
+        match closed_form::absolute_rates(sums, chain, p) {
+            Some(omega) => (
+                closed_form::joint_rates(&omega),
+                closed_form::hamiltonian_gradient(self, sums, chain, &omega),
+            ),
+            // M not positive definite (a broken model): q_dot = p, as `velocity` says.
+            None => (
+                *p,
+                closed_form::potential_gradient(self, sums, chain)
+                    + closed_form::kinetic_gradient(sums, chain, &closed_form::rates(p)),
+            ),
+        }
+    }
 }
 
 impl<const N: usize> MechanicalModel<N, N, 2> for PlanarArm<N> {
@@ -124,19 +147,18 @@ impl<const N: usize> MechanicalModel<N, N, 2> for PlanarArm<N> {
 
     /// By the absolute angle rates ([`closed_form::absolute_rates`]): no `M`, one solve.
     fn velocity_and_gradient(&self, q: &Vector<N>, p: &Vector<N>) -> (Vector<N>, Vector<N>) {
-        let (sums, chain) = (LinkSums::new(self), Chain::new(q));
-        match closed_form::absolute_rates(&sums, &chain, p) {
-            Some(omega) => (
-                closed_form::joint_rates(&omega),
-                closed_form::hamiltonian_gradient(self, &sums, &chain, &omega),
-            ),
-            // M not positive definite (a broken model): q_dot = p, as `velocity` says.
-            None => (
-                *p,
-                closed_form::potential_gradient(self, &sums, &chain)
-                    + closed_form::kinetic_gradient(&sums, &chain, &closed_form::rates(p)),
-            ),
-        }
+        self.velocity_and_gradient_at(&LinkSums::new(self), &Chain::new(q), p)
+    }
+
+    /// The links' sines and cosines rotated from `q0`'s ([`Chain::near`]), the link constants
+    /// computed once.
+    fn velocity_and_gradient_near(
+        &self,
+        q0: &Vector<N>,
+    ) -> impl Fn(&Vector<N>, &Vector<N>) -> (Vector<N>, Vector<N>) + '_ {
+        let (sums, base) = (LinkSums::new(self), Chain::new(q0));
+        let q0 = *q0;
+        move |q, p| self.velocity_and_gradient_at(&sums, &Chain::near(&base, &q0, q), p)
     }
 
     fn energy(&self, q: &Vector<N>, q_dot: &Vector<N>) -> f64 {
