@@ -54,6 +54,12 @@ impl<const N: usize, const M: usize, const L: usize, Mo: MechanicalModel<N, M, L
     fn velocity_and_gradient(&self, q: &Vector<N>, p: &Vector<N>) -> (Vector<N>, Vector<N>) {
         self.inner.velocity_and_gradient(q, p)
     }
+    fn velocity_and_gradient_near(
+        &self,
+        q0: &Vector<N>,
+    ) -> impl Fn(&Vector<N>, &Vector<N>) -> (Vector<N>, Vector<N>) + '_ {
+        self.inner.velocity_and_gradient_near(q0)
+    }
     fn terms(&self, q: &Vector<N>, q_dot: &Vector<N>) -> ModelTerms<N, L> {
         let mut t = self.inner.terms(q, q_dot);
         t.z += self.offset;
