@@ -46,6 +46,7 @@ pub fn derivative<const N: usize, const M: usize, const L: usize>(
 }
 
 /// [`derivative`] from `(q_dot, dH/dq)` at `x` ([`MechanicalModel::velocity_and_gradient`]).
+#[inline(always)]
 fn derivative_from<const N: usize, const M: usize, const L: usize>(
     model: &impl MechanicalModel<N, M, L>,
     x: &PlantState<N>,
@@ -88,21 +89,31 @@ pub fn rk4_from<const N: usize, const M: usize, const L: usize>(
     let h = dt / f64::from(substeps.max(1));
     // Every stage of the step is within the step's motion of its start.
     let near = model.velocity_and_gradient_near(&x.q);
-    let derivative = |x: &PlantState<N>| derivative_from(model, x, near(&x.q, &x.p), tau);
+    // A function, not a closure, so that it is inlined for sure: out of line, each stage's
+    // result came back through memory.
+    #[inline(always)]
+    fn stage<const N: usize, const M: usize, const L: usize>(
+        model: &impl MechanicalModel<N, M, L>,
+        near: &impl Fn(&Vector<N>, &Vector<N>) -> (Vector<N>, Vector<N>),
+        x: &PlantState<N>,
+        tau: &Vector<M>,
+    ) -> PlantState<N> {
+        derivative_from(model, x, near(&x.q, &x.p), tau)
+    }
+    let add = |a: &PlantState<N>, b: &PlantState<N>, s: f64| PlantState {
+        q: a.q + b.q * s,
+        p: a.p + b.p * s,
+    };
     let mut x = *x;
     let mut first = Some(at_x);
     for _ in 0..substeps.max(1) {
-        let add = |a: &PlantState<N>, b: &PlantState<N>, s: f64| PlantState {
-            q: a.q + b.q * s,
-            p: a.p + b.p * s,
-        };
         let k1 = match first.take() {
             Some(at_x) => derivative_from(model, &x, at_x, tau),
-            None => derivative(&x),
+            None => stage(model, &near, &x, tau),
         };
-        let k2 = derivative(&add(&x, &k1, 0.5 * h));
-        let k3 = derivative(&add(&x, &k2, 0.5 * h));
-        let k4 = derivative(&add(&x, &k3, h));
+        let k2 = stage(model, &near, &add(&x, &k1, 0.5 * h), tau);
+        let k3 = stage(model, &near, &add(&x, &k2, 0.5 * h), tau);
+        let k4 = stage(model, &near, &add(&x, &k3, h), tau);
         x.q += (k1.q + (k2.q + k3.q) * 2.0 + k4.q) * (h / 6.0);
         x.p += (k1.p + (k2.p + k3.p) * 2.0 + k4.p) * (h / 6.0);
     }

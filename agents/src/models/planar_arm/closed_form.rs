@@ -102,7 +102,7 @@ impl<const N: usize> Chain<N> {
     /// rotated by `gamma_k(q) - gamma_k(q0)` ([`trig::sin_cos_offset`]), a third of their own
     /// evaluation; [`Self::new`] where an offset exceeds [`trig::OFFSET_LIMIT`] or is not finite.
     /// Equal to [`Self::new`]'s to rounding.
-    #[inline]
+    #[inline(always)]
     pub(super) fn near(base: &Self, q0: &Vector<N>, q: &Vector<N>) -> Self {
         let mut delta = [0.0; N];
         let mut sum = 0.0;
@@ -122,7 +122,7 @@ impl<const N: usize> Chain<N> {
     }
 
     /// The pairwise differences by the angle-difference identities.
-    #[inline]
+    #[inline(always)]
     fn from_sin_cos(sin: [f64; N], cos: [f64; N]) -> Self {
         let (mut cos_diff, mut sin_diff) = ([[1.0; N]; N], [[0.0; N]; N]);
         for j in 0..N {

@@ -51,7 +51,7 @@ impl<const N: usize> PlanarArm<N> {
 
     /// [`MechanicalModel::velocity_and_gradient`] from the link constants and the chain's sines
     /// and cosines at `q`.
-    #[inline]
+    #[inline(always)]
     fn velocity_and_gradient_at(
         &self,
         sums: &LinkSums<N>,
@@ -158,6 +158,7 @@ impl<const N: usize> MechanicalModel<N, N, 2> for PlanarArm<N> {
     ) -> impl Fn(&Vector<N>, &Vector<N>) -> (Vector<N>, Vector<N>) + '_ {
         let (sums, base) = (LinkSums::new(self), Chain::new(q0));
         let q0 = *q0;
+        #[inline(always)]
         move |q, p| self.velocity_and_gradient_at(&sums, &Chain::near(&base, &q0, q), p)
     }
 
