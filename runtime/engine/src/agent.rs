@@ -275,15 +275,19 @@ where
     fn measure(&mut self) -> Result<V2, AgentFault> {
         let state = self.backend.read()?;
         let (q, q_dot) = (state.q, state.q_dot);
-        let p = self.law.prepare(&self.model, &q, &q_dot);
-        self.prepared = Some(p);
+        // The law's terms straight into their slot, read from there: prepared on the stack and
+        // then moved in, they were copied through memory (a `memcpy` call of a few hundred
+        // bytes per agent and step).
+        let p = self
+            .prepared
+            .insert(self.law.prepare(&self.model, &q, &q_dot));
         self.q = q;
         let s = &mut self.signals;
         s.q[..N].copy_from_slice(q.as_slice());
         s.q_dot[..N].copy_from_slice(q_dot.as_slice());
-        s.z = [La::z(&p)[0], La::z(&p)[1]];
-        s.z_dot = [La::z_dot(&p)[0], La::z_dot(&p)[1]];
-        let y = La::output(&p);
+        let (z, z_dot, y) = (La::z(p), La::z_dot(p), La::output(p));
+        s.z = [z[0], z[1]];
+        s.z_dot = [z_dot[0], z_dot[1]];
         s.y = [y[0], y[1]];
         if self.observed {
             s.energy_j = self.model.energy(&q, &q_dot);
