@@ -163,7 +163,7 @@ struct NodeEnds<'s> {
 impl Pass<'_> {
     /// One node's step; `z` gets its `z` at this step's measurement (for the edge statistics),
     /// `tick` what the bookkeeping takes from it after its command, and `fault` how its pass
-    /// failed. Returns whether it failed.
+    /// failed, written only then ([`Stepping::faults`]). Returns whether it failed.
     fn node(
         &self,
         node: &mut Node,
@@ -173,7 +173,6 @@ impl Pass<'_> {
         ends: NodeEnds<'_>,
     ) -> bool {
         let (k, t) = (self.k, self.t_s);
-        *fault = None;
         ends.out.fill(None);
         // What the peers sent at step k - 1 enters the links at its send time, after the links
         // delivered at k - 1 (as an agent process sends after it received).
@@ -460,7 +459,10 @@ struct Stepping<'a> {
     z: &'a mut [crate::agent::V2],
     /// What the bookkeeping takes from each agent at this step.
     agent_ticks: &'a mut [AgentTick],
-    /// How each node's pass failed at this step.
+    /// How each node's pass failed: `None` until it fails. A pass writes a node's entry only
+    /// when it fails, and the first step with a failure ends the run, so an entry never holds
+    /// a fault of an earlier step. (Reset at every pass, each 104-byte entry was one more cache
+    /// line per node and step.)
     faults: &'a mut [Option<Fault>],
     stats: &'a mut RunStats,
     pool: Option<&'a rayon::ThreadPool>,
