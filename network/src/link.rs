@@ -231,6 +231,7 @@ impl Link {
     /// of one period's delay hands each packet straight through
     /// ([`Link::send_then_deliver_due`]) and never touches them, and prefetching the whole link
     /// was twice the lines.
+    #[inline]
     pub fn prefetch(&self) {
         crate::prefetch::prefetch(self, Self::HOT_BYTES);
     }
