@@ -37,7 +37,10 @@ pub struct IdaEdgeSide<const L: usize, P: EdgePotential<L>> {
     potential: P,
     z_star: Vector<L>,
     last_seq: Option<u64>,
-    pending: Option<(u64, [f64; MAX_DIM])>,
+    /// The newest valid packet not yet used: its sequence number and the `L` coordinates it
+    /// carries (not the wire's `MAX_DIM`: an end is stepped every period, and at many edges its
+    /// bytes are cache lines).
+    pending: Option<(u64, Vector<L>)>,
     z_remote: Option<Vector<L>>,
     stats: ReceiveStats,
     packets_sent: u64,
@@ -110,7 +113,7 @@ impl<const L: usize, P: EdgePotential<L>> IdaEdgeSide<L, P> {
             if self.pending.is_some() {
                 self.stats.packets_late += 1;
             }
-            self.pending = Some((packet.seq, packet.wave));
+            self.pending = Some((packet.seq, Vector::<L>::from_fn(|c, _| packet.wave[c])));
         } else {
             self.stats.packets_late += 1;
         }
@@ -124,7 +127,7 @@ impl<const L: usize, P: EdgePotential<L>> IdaEdgeSide<L, P> {
         let fresh = if let Some((seq, z)) = self.pending.take() {
             self.last_seq = Some(seq);
             self.stats.packets_used += 1;
-            self.z_remote = Some(Vector::<L>::from_fn(|c, _| z[c]));
+            self.z_remote = Some(z);
             true
         } else {
             self.stats.samples_reconstructed += 1;
