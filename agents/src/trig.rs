@@ -148,15 +148,19 @@ mod tests {
         *worst = worst.max(e);
     }
 
-    #[test]
-    fn an_offset_angle_agrees_with_the_library_to_rounding() {
-        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
-        let mut unit = || {
+    /// A fixed pseudo-random sequence in [0, 1) (xorshift).
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
             seed ^= seed << 13;
             seed ^= seed >> 7;
             seed ^= seed << 17;
             (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        }
+    }
+
+    #[test]
+    fn an_offset_angle_agrees_with_the_library_to_rounding() {
+        let mut unit = uniform(0x2545_f491_4f6c_dd1d);
         let mut worst = 0.0f64;
         for _ in 0..20_000 {
             // Angles and offsets in steps of 2^-40, so that a + delta is exact.
@@ -194,13 +198,7 @@ mod tests {
     fn agrees_with_the_library_to_rounding() {
         let mut worst = 0.0f64;
         // A fixed pseudo-random sequence over several ranges, and the neighbourhoods of k pi/4.
-        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut unit = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut unit = uniform(0x9e37_79b9_7f4a_7c15);
         for range in [1e-8, 1e-3, 1.0, std::f64::consts::PI, 10.0, 1e3, 1e5, 9.9e5] {
             for _ in 0..200_000 {
                 check((2.0 * unit() - 1.0) * range, &mut worst);
