@@ -73,6 +73,9 @@ pub trait MechanicalModel<const N: usize, const M: usize, const L: usize> {
     /// `M`, `dM/dt`, `dH/dq`, `dV/dq`, `z`, `J`, `dJ/dt` at once. The default asks each method in
     /// turn; a model with a one-pass algorithm (the Panda's recursive dynamics, the planar arm's
     /// closed form) overrides it so that a law's step walks the chain once instead of seven times.
+    /// Inlined: out of line, its 22 numbers for a point mass came back through memory (2-3 % of
+    /// a 1000-agent ring's profile).
+    #[inline]
     fn terms(&self, q: &Vector<N>, q_dot: &Vector<N>) -> ModelTerms<N, L> {
         ModelTerms {
             mass: self.mass_matrix(q),

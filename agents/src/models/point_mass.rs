@@ -1,7 +1,7 @@
 //! A point mass in the cooperative space: the feedback-linearised Elisa-3 (Section 7: M = I_2,
 //! J = F = I_2), or any agent whose input is a commanded acceleration times a mass.
 
-use crate::model::{Matrix, MechanicalModel, ModelTerms, Vector};
+use crate::model::{Matrix, MechanicalModel, Vector};
 
 /// Point mass with `L` coordinates, no potential, fully actuated: `m q_ddot = tau`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -46,20 +46,6 @@ impl<const L: usize> MechanicalModel<L, L, L> for PointMass<L> {
     }
     fn jacobian_dot(&self, _q: &Vector<L>, _q_dot: &Vector<L>) -> Matrix<L, L> {
         Matrix::zeros()
-    }
-    /// The default's terms, the same methods in turn, but inlined into the law's `prepare`: out of
-    /// line they came back through memory (22 numbers), 2-3 % of a 1000-agent ring's profile.
-    #[inline]
-    fn terms(&self, q: &Vector<L>, q_dot: &Vector<L>) -> ModelTerms<L, L> {
-        ModelTerms {
-            mass: self.mass_matrix(q),
-            mass_dot: self.mass_matrix_dot(q, q_dot),
-            dh_dq: self.hamiltonian_gradient(q, q_dot),
-            dv_dq: self.potential_gradient(q),
-            z: self.end_effector(q),
-            jac: self.jacobian(q),
-            jac_dot: self.jacobian_dot(q, q_dot),
-        }
     }
     /// The plant's right-hand side at every RK4 stage: [`Self::velocity`] and `dH/dq = 0`,
     /// inlined into the integrator (out of line, its pair of vectors came back through memory
