@@ -76,9 +76,9 @@ pub const OFFSET_LIMIT: f64 = 0.0625;
 
 /// `(sin(a + delta), cos(a + delta))` from `(sin a, cos a)` for `|delta| <= OFFSET_LIMIT`, by the
 /// angle-addition identities: `sin delta` and `1 - cos delta` are Taylor polynomials of degree 9
-/// and 8, a third of [`sin_cos`]'s work, and the two small corrections are added to `sin a` and
-/// `cos a` last so that their rounding stays at the result's last place. For the stages of an
-/// integration step, whose angles move little from the step's start.
+/// and 8, about half of [`sin_cos`]'s operations, and the two small corrections are added to
+/// `sin a` and `cos a` last so that their rounding stays at the result's last place. For the
+/// stages of an integration step, whose angles move little from the step's start.
 #[inline]
 pub fn sin_cos_offset(sin_a: f64, cos_a: f64, delta: f64) -> (f64, f64) {
     let z = delta * delta;

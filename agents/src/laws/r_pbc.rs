@@ -198,8 +198,8 @@ impl<Mz, Vp> RPbc<Mz, Vp> {
         let mut e_s = Vector::<N>::zeros();
         if let Some(ns) = &self.null_space {
             let dvp = ns.subtask.gradient(&s.q);
-            let w = s.q_dot + dvp; // (40)
-                                   // K_v q' (42) = d2Vp/dq2 q' + xi q' - M^-1 M' q'.
+            // w (40), and K_v q' (42) = d2Vp/dq2 q' + xi q' - M^-1 M' q'.
+            let w = s.q_dot + dvp;
             let k_v_q_dot =
                 ns.subtask.hessian(&s.q) * s.q_dot + s.q_dot * ns.xi - m_inv_m_dot_q_dot;
             let u =

@@ -275,9 +275,8 @@ where
     fn measure(&mut self) -> Result<V2, AgentFault> {
         let state = self.backend.read()?;
         let (q, q_dot) = (state.q, state.q_dot);
-        // The law's terms straight into their slot, read from there: prepared on the stack and
-        // then moved in, they were copied through memory (a `memcpy` call of a few hundred
-        // bytes per agent and step).
+        // The law's terms put into their slot and read from there (z, z_dot and y no more
+        // taken from a copy on the stack); the move into the slot may still be one copy.
         let p = self
             .prepared
             .insert(self.law.prepare(&self.model, &q, &q_dot));

@@ -99,7 +99,7 @@ impl<const N: usize> Chain<N> {
     }
 
     /// The chain at `q` from `base`, the chain at a nearby `q0`: each link's sine and cosine
-    /// rotated by `gamma_k(q) - gamma_k(q0)` ([`trig::sin_cos_offset`]), a third of their own
+    /// rotated by `gamma_k(q) - gamma_k(q0)` ([`trig::sin_cos_offset`]), half of their own
     /// evaluation; [`Self::new`] where an offset exceeds [`trig::OFFSET_LIMIT`] or is not finite.
     /// Equal to [`Self::new`]'s to rounding.
     #[inline(always)]
