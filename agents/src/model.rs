@@ -106,7 +106,9 @@ pub trait MechanicalModel<const N: usize, const M: usize, const L: usize> {
     /// The right-hand side of eq. 1a at `(q, p)` but the input: `(q_dot, dH/dq)` with `q_dot` of
     /// [`Self::velocity`] and `dH/dq` at fixed `p`. The default asks the two methods in turn; a
     /// model that shares work between them (the planar arm's one trigonometric pass) overrides
-    /// it. The plant integrator calls it at every RK4 stage.
+    /// it. The plant integrator calls it at every RK4 stage; inlined there, so that its pair of
+    /// vectors does not come back through memory.
+    #[inline]
     fn velocity_and_gradient(&self, q: &Vector<N>, p: &Vector<N>) -> (Vector<N>, Vector<N>) {
         let q_dot = self.velocity(q, p);
         (q_dot, self.hamiltonian_gradient(q, &q_dot))

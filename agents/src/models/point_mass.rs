@@ -47,13 +47,6 @@ impl<const L: usize> MechanicalModel<L, L, L> for PointMass<L> {
     fn jacobian_dot(&self, _q: &Vector<L>, _q_dot: &Vector<L>) -> Matrix<L, L> {
         Matrix::zeros()
     }
-    /// The plant's right-hand side at every RK4 stage: [`Self::velocity`] and `dH/dq = 0`,
-    /// inlined into the integrator (out of line, its pair of vectors came back through memory
-    /// at each of a period's eight stages).
-    #[inline]
-    fn velocity_and_gradient(&self, q: &Vector<L>, p: &Vector<L>) -> (Vector<L>, Vector<L>) {
-        (self.velocity(q, p), self.hamiltonian_gradient(q, p))
-    }
     /// `q_dot = p / m` without factoring `M = m I` at every call: the plant integrator asks for
     /// it at each of its RK4 stages (8 per period at two substeps), and the general Cholesky was
     /// a sixth of a point mass's step. In the plane (L = 2) this is the very arithmetic the
